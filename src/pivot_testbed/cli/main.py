@@ -1,0 +1,5 @@
+"""The `pivot` command line (filled in below)."""
+
+import typer
+
+app = typer.Typer()
