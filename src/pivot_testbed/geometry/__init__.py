@@ -1,1 +1,56 @@
-"""geometry."""
+"""Pure geometry: frames, rotations, geodesy, DJI attitude, pose errors, alignment, camera models.
+
+Conventions (DESIGN.md): poses are `world_from_cam` 4x4 matrices in a local East-North-Up world
+(metres) with OpenCV camera axes (x right, y down, z forward); radians inside, degrees where a name
+says `_deg`.
+"""
+
+from pivot_testbed.geometry.alignment import DEGENERATE_RTOL, Similarity, umeyama
+from pivot_testbed.geometry.dji import (
+    FRD_FROM_CAM,
+    dji_angles_from_rotation,
+    enu_from_cam_rotation,
+    measured_world_from_cam,
+)
+from pivot_testbed.geometry.errors import PoseErrorArrays, Summary, pose_errors, summarize
+from pivot_testbed.geometry.frames import (
+    ENU_FROM_NED,
+    OPENGL_FROM_OPENCV_CAM,
+    enu_from_ned_pose,
+    invert_pose,
+    look_at,
+    make_pose,
+    ned_from_enu_pose,
+    opencv_from_opengl_pose,
+    opengl_from_opencv_pose,
+)
+from pivot_testbed.geometry.geodesy import enu_from_geodetic, geodetic_from_enu
+from pivot_testbed.geometry.rotations import geodesic_angle_deg, geodesic_angle_rad, wrap_deg
+
+__all__ = [
+    "DEGENERATE_RTOL",
+    "ENU_FROM_NED",
+    "FRD_FROM_CAM",
+    "OPENGL_FROM_OPENCV_CAM",
+    "PoseErrorArrays",
+    "Similarity",
+    "Summary",
+    "dji_angles_from_rotation",
+    "enu_from_cam_rotation",
+    "enu_from_geodetic",
+    "enu_from_ned_pose",
+    "geodesic_angle_deg",
+    "geodesic_angle_rad",
+    "geodetic_from_enu",
+    "invert_pose",
+    "look_at",
+    "make_pose",
+    "measured_world_from_cam",
+    "ned_from_enu_pose",
+    "opencv_from_opengl_pose",
+    "opengl_from_opencv_pose",
+    "pose_errors",
+    "summarize",
+    "umeyama",
+    "wrap_deg",
+]

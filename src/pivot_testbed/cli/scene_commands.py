@@ -1,0 +1,118 @@
+"""`pivot schema`, `pivot info`, `pivot distance`, `pivot demo`: looking at scenes."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from pivot_testbed.distance import SceneDistances, Variant, scene_distances
+from pivot_testbed.scene.enums import PoseSource
+from pivot_testbed.scene.io import load_scene, save_scene, scene_json_schema
+from pivot_testbed.scene.summary import scene_summary
+
+console = Console()
+
+SceneArg = Annotated[Path, typer.Argument(help="A processed scene folder (or its scene.json).", show_default=False)]
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print JSON for machines instead of tables.")]
+
+
+def schema() -> None:
+    """Print the JSON Schema of scene.json (also published as schemas/scene.schema.json)."""
+    typer.echo(json.dumps(scene_json_schema(), indent=2))
+
+
+def info(scene_path: SceneArg, as_json: JsonOpt = False) -> None:
+    """Summarise a scene: trajectories, frames per trajectory, registration, the pose and intrinsics sources."""
+    summary = scene_summary(load_scene(scene_path))
+    if as_json:
+        typer.echo(json.dumps(summary, indent=2))
+        return
+    table = Table(title=f"scene {summary['name']!r}: {summary['frames']} frames", title_justify="left")
+    for column in ("trajectory", "motion", "direction", "frames", "registered", "rate", "poses", "intrinsics"):
+        table.add_column(column, justify="right" if column in {"frames", "registered", "rate"} else "left")
+    for row in summary["trajectories"]:
+        table.add_row(
+            row["name"],
+            row["motion_type"],
+            row["camera_direction"],
+            str(row["frames"]),
+            str(row["registered"]),
+            f"{row['registration_rate']:.0%}",
+            ",".join(row["pose_sources"]),
+            ",".join(row["intrinsics_sources"]),
+        )
+    console.print(table)
+    console.print(
+        f"registered {summary['registered']}/{summary['frames']} ({summary['registration_rate']:.1%}); "
+        f"pose sources: {', '.join(summary['pose_sources'])}; origin "
+        f"{summary['origin']['latitude_deg']:.6f}, {summary['origin']['longitude_deg']:.6f}, "
+        f"{summary['origin']['height_m']:.1f} m"
+    )
+
+
+def _distance_document(result: SceneDistances, variants: list[Variant]) -> dict[str, Any]:
+    return {
+        "pose_source": result.pose_source.value,
+        "params": result.params.as_dict(),
+        "trajectories": result.trajectories,
+        "skipped": result.skipped,
+        "matrices": {v.value: result.matrices[v].tolist() for v in variants},
+        "definition": "values[i][j] = D(trajectories[i] -> trajectories[j]), directed pose Chamfer distance",
+    }
+
+
+def distance(
+    scene_path: SceneArg,
+    source: Annotated[PoseSource, typer.Option(help="Pose source of both sets.")] = PoseSource.OPTIMIZED,
+    variant: Annotated[
+        list[Variant] | None, typer.Option(help="Distance variant(s): t, r or tr (default: all three).")
+    ] = None,
+    k: Annotated[int, typer.Option(help="Nearest neighbours averaged per evaluated pose.", min=1)] = 1,
+    scale_t: Annotated[
+        float | None, typer.Option(help="Translation scale s_t in metres (default: the scene's AABB diagonal).")
+    ] = None,
+    scale_r: Annotated[float, typer.Option(help="Rotation scale s_r in degrees.")] = 180.0,
+    as_json: JsonOpt = False,
+) -> None:
+    """Print the trajectory-by-trajectory directed pose Chamfer matrix D(row -> column)."""
+    result = scene_distances(load_scene(scene_path), source=source, k=k, scale_t_m=scale_t, scale_r_deg=scale_r)
+    variants = variant or list(Variant)
+    if as_json:
+        typer.echo(json.dumps(_distance_document(result, variants), indent=2))
+        return
+    p = result.params
+    for v in variants:
+        table = Table(
+            title=(
+                f"D(row -> column), d_{v.value}, {result.pose_source.value} poses, k={p.k}, "
+                f"s_t={p.scale_t_m:.2f} m, s_r={p.scale_r_deg:g} deg, w=({p.weight_t:g}, {p.weight_r:g})"
+            ),
+            title_justify="left",
+        )
+        table.add_column("evaluated \\ reference")
+        for name in result.trajectories:
+            table.add_column(name, justify="right")
+        for name, row in zip(result.trajectories, result.matrices[v], strict=True):
+            table.add_row(name, *(f"{value:.4f}" for value in row))
+        console.print(table)
+    for name, reason in result.skipped.items():
+        console.print(f"[yellow]skipped[/] {name}: {reason}")
+
+
+def demo(
+    out: Annotated[Path, typer.Argument(help="Folder for the demo's outputs.")] = Path("demo_out"),
+) -> None:
+    """Run the main job on the embedded default scene and print where its outputs are."""
+    from pivot_testbed.scene.example import example_scene
+
+    scene = example_scene()
+    folder = out / "scene"
+    save_scene(scene, folder)
+    console.print(f"wrote {folder / 'scene.json'}")
+    info(folder)
+    distance(folder, variant=[Variant.TR])

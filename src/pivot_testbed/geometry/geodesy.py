@@ -1,0 +1,87 @@
+"""WGS84 geodetic coordinates <-> the scene's local East-North-Up world, through pymap3d.
+
+The ENU world is the tangent frame at a `GeodeticOrigin` (x east, y north, z up along the ellipsoid
+normal, metres); the conversion is exact on the WGS84 ellipsoid (via ECEF), never a flat-earth
+approximation, so a point 10 km east of the origin at the origin's height lies about 7.8 m below
+the tangent plane (negative up).
+
+Heights are ellipsoidal (metres above the WGS84 ellipsoid), in and out. A device altitude is not
+necessarily ellipsoidal: DJI's `AbsoluteAltitude`, for instance, may be above mean sea level (a geoid)
+or above another reference depending on the model and the positioning mode. This module holds no geoid
+model; the caller decides what height it passes and records that choice.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pymap3d
+from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:
+    from pivot_testbed.scene.model import GeodeticOrigin
+
+FloatArray = NDArray[np.float64]
+
+
+def _points_1d(name: str, values: ArrayLike) -> NDArray[np.float64]:
+    array = np.atleast_1d(np.asarray(values, dtype=np.float64))
+    if array.ndim != 1:
+        raise ValueError(f"{name} must be a scalar or a 1-D array, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} has a non-finite value")
+    return array
+
+
+def enu_from_geodetic(
+    latitude_deg: ArrayLike, longitude_deg: ArrayLike, height_m: ArrayLike, origin: GeodeticOrigin
+) -> FloatArray:
+    """Local ENU coordinates (metres) of WGS84 points about `origin`.
+
+    Args:
+        latitude_deg: WGS84 latitudes in degrees, scalar or (N,).
+        longitude_deg: WGS84 longitudes in degrees, scalar or (N,).
+        height_m: ellipsoidal heights in metres, scalar or (N,).
+        origin: the tangent point of the ENU world.
+
+    Returns:
+        (N, 3) array of east, north, up in metres (a scalar input is one point, N = 1); the three
+        inputs broadcast against each other.
+    """
+    lat, lon, height = np.broadcast_arrays(
+        _points_1d("latitude_deg", latitude_deg),
+        _points_1d("longitude_deg", longitude_deg),
+        _points_1d("height_m", height_m),
+    )
+    east, north, up = pymap3d.geodetic2enu(
+        lat, lon, height, origin.latitude_deg, origin.longitude_deg, origin.height_m, deg=True
+    )
+    return np.stack([east, north, up], axis=-1).astype(np.float64)
+
+
+def geodetic_from_enu(
+    enu_m: NDArray[np.floating[Any]], origin: GeodeticOrigin
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """WGS84 latitude (deg), longitude (deg) and ellipsoidal height (m) of local ENU points.
+
+    Args:
+        enu_m: (N, 3) or (3,) east, north, up in metres about `origin`.
+        origin: the tangent point of the ENU world.
+
+    Returns:
+        Three (N,) arrays: latitude_deg, longitude_deg, height_m (longitude in [-180, 180]).
+    """
+    points = np.atleast_2d(np.asarray(enu_m, dtype=np.float64))
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise ValueError(f"enu_m must have shape (N, 3) or (3,), got {np.shape(enu_m)}")
+    if not np.all(np.isfinite(points)):
+        raise ValueError("enu_m has a non-finite value")
+    lat, lon, height = pymap3d.enu2geodetic(
+        points[:, 0], points[:, 1], points[:, 2], origin.latitude_deg, origin.longitude_deg, origin.height_m, deg=True
+    )
+    return (
+        np.asarray(lat, dtype=np.float64),
+        np.asarray(lon, dtype=np.float64),
+        np.asarray(height, dtype=np.float64),
+    )

@@ -1,0 +1,132 @@
+"""Named choices of the scene vocabulary (the values are what files store)."""
+
+from __future__ import annotations
+
+from enum import StrEnum
+
+
+class PoseSource(StrEnum):
+    """Where a camera pose came from."""
+
+    MEASURED = "measured"
+    """Device metadata: GPS position and gimbal (or flight) attitude."""
+    OPTIMIZED = "optimized"
+    """COLMAP structure from motion."""
+    TRUE = "true"
+    """Ground truth; synthetic scenes only."""
+
+    @property
+    def letter(self) -> str:
+        """The letter used in pose conditions (`OM` = optimized translation, measured rotation)."""
+        return self.value[0].upper()
+
+    @classmethod
+    def from_letter(cls, letter: str) -> PoseSource:
+        for source in cls:
+            if source.letter == letter.upper():
+                return source
+        raise ValueError(f"unknown pose source letter {letter!r}: expected one of M, O, T")
+
+
+class IntrinsicsSource(StrEnum):
+    """Where an intrinsics record came from."""
+
+    CALIBRATED = "calibrated"
+    """Physical calibration (checkerboard), independent of the scene."""
+    OPTIMIZED = "optimized"
+    """Refined by COLMAP on this scene."""
+    TRUE = "true"
+    """Ground truth; synthetic scenes only."""
+
+
+class CameraModel(StrEnum):
+    """COLMAP camera model names; `params` follow COLMAP's order for each."""
+
+    SIMPLE_PINHOLE = "SIMPLE_PINHOLE"
+    PINHOLE = "PINHOLE"
+    SIMPLE_RADIAL = "SIMPLE_RADIAL"
+    RADIAL = "RADIAL"
+    OPENCV = "OPENCV"
+    FULL_OPENCV = "FULL_OPENCV"
+    OPENCV_FISHEYE = "OPENCV_FISHEYE"
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        return _PARAM_NAMES[self]
+
+    @property
+    def is_fisheye(self) -> bool:
+        return self is CameraModel.OPENCV_FISHEYE
+
+
+_PARAM_NAMES: dict[CameraModel, tuple[str, ...]] = {
+    CameraModel.SIMPLE_PINHOLE: ("f", "cx", "cy"),
+    CameraModel.PINHOLE: ("fx", "fy", "cx", "cy"),
+    CameraModel.SIMPLE_RADIAL: ("f", "cx", "cy", "k"),
+    CameraModel.RADIAL: ("f", "cx", "cy", "k1", "k2"),
+    CameraModel.OPENCV: ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2"),
+    CameraModel.FULL_OPENCV: ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"),
+    CameraModel.OPENCV_FISHEYE: ("fx", "fy", "cx", "cy", "k1", "k2", "k3", "k4"),
+}
+
+
+# Trajectory metadata, as enumerated by the PIVOT v1 catalogue (`trajectories_metadata.json`).
+
+
+class MandatoryLevel(StrEnum):
+    CORE = "core"
+    OPTIONAL = "optional"
+
+
+class MotionType(StrEnum):
+    ORBIT = "orbit"
+    TRAVERSAL = "traversal"
+    TRAVERSE_LOOP = "traverse_loop"
+    BEV_ORBIT = "bev_orbit"
+    BEV_TRAVERSE = "bev_traverse"
+    VERTICAL_ASCENT = "vertical_ascent"
+    VERTICAL_DESCENT = "vertical_descent"
+    SCATTERED = "scattered"
+    PANORAMA_360 = "panorama_360"
+
+
+class AltitudeBand(StrEnum):
+    LOW = "low"
+    MID = "mid"
+    HIGH = "high"
+    LOW_TO_MID = "low_to_mid"
+    LOW_TO_HIGH = "low_to_high"
+    HIGH_TO_LOW = "high_to_low"
+
+
+class CameraDirection(StrEnum):
+    SCENE_INWARD = "scene_inward"
+    SCENE_OUTWARD = "scene_outward"
+    ALONG_TRACK = "along_track"
+    NADIR = "nadir"
+    MULTI_ANGLE = "multi_angle"
+    SWEEP_360 = "sweep_360"
+
+
+class LensType(StrEnum):
+    STANDARD_FOV = "standard_fov"
+    WIDE_FOV = "wide_fov"
+
+
+class CaptureMode(StrEnum):
+    VIDEO_FRAMES = "video_frames"
+    PHOTOS = "photos"
+
+
+class YawSource(StrEnum):
+    """Which DJI yaw angle orients the measured camera (a recorded choice; gimbal by default)."""
+
+    GIMBAL = "gimbal"
+    FLIGHT = "flight"
+
+
+class UnregisteredPolicy(StrEnum):
+    """What a consumer does with a frame that lacks the asked-for pose source."""
+
+    DROP = "drop"
+    FALLBACK_MEASURED = "fallback-measured"

@@ -1,0 +1,113 @@
+"""Load and save `scene.json`, reporting every problem with the file, the JSON path and what was expected."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+
+from pivot_testbed.fsutil import atomic_write_text
+from pivot_testbed.scene.model import SCHEMA_VERSION, Scene
+
+SCENE_FILE = "scene.json"
+
+
+class SceneFileError(ValueError):
+    """A scene document that cannot be used; `problems` lists each one as `<JSON path>: <message>`."""
+
+    def __init__(self, path: Path, problems: list[str]) -> None:
+        self.path = path
+        self.problems = problems
+        listing = "\n".join(f"  {p}" for p in problems)
+        noun = "problem" if len(problems) == 1 else "problems"
+        super().__init__(f"{path}: {len(problems)} {noun}:\n{listing}")
+
+
+def scene_file(path: str | Path) -> Path:
+    """`path` itself if it is a file, else `path/scene.json`."""
+    path = Path(path)
+    return path / SCENE_FILE if path.is_dir() or path.suffix != ".json" else path
+
+
+def _json_path(loc: tuple[int | str, ...]) -> str:
+    out = "$"
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else f".{part}"
+    return out
+
+
+def _named(document: Any, loc: tuple[int | str, ...]) -> str:
+    """` (trajectory 'x', frame 'x/0003')` for a location inside a trajectory or frame, else ''."""
+    names = []
+    try:
+        if loc[:1] == ("trajectories",) and isinstance(loc[1], int):
+            trajectory = document["trajectories"][loc[1]]
+            names.append(f"trajectory {trajectory['name']!r}")
+            if loc[2:3] == ("frames",) and isinstance(loc[3], int):
+                names.append(f"frame {trajectory['frames'][loc[3]]['id']!r}")
+    except (IndexError, KeyError, TypeError):
+        pass
+    return f" ({', '.join(names)})" if names else ""
+
+
+def format_validation_error(error: ValidationError, document: Any = None) -> list[str]:
+    """One line per pydantic error: the JSON path (with the trajectory and frame named), message and value."""
+    lines = []
+    for item in error.errors(include_url=False):
+        message = item["msg"].removeprefix("Value error, ")
+        loc = tuple(item["loc"])
+        where = _json_path(loc) + _named(document, loc)
+        value = item.get("input")
+        shown = "" if isinstance(value, dict | list) or value is None else f" (got {value!r})"
+        lines.append(f"{where}: {message}{shown}" if where != "$" else message + shown)
+    return lines
+
+
+def parse_scene(document: Any, path: Path) -> Scene:
+    """Validate a decoded scene document; `path` names it in errors."""
+    if not isinstance(document, dict):
+        raise SceneFileError(path, ["$: expected a JSON object"])
+    version = document.get("schema_version")
+    if version != SCHEMA_VERSION:
+        raise SceneFileError(path, [f"$.schema_version: expected {SCHEMA_VERSION}, got {version!r}"])
+    try:
+        return Scene.model_validate(document)
+    except ValidationError as error:
+        raise SceneFileError(path, format_validation_error(error, document)) from None
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read and validate a scene from a scene folder or a `scene.json` file."""
+    file = scene_file(path)
+    try:
+        text = file.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SceneFileError(file, ["file not found (expected a processed scene folder or scene.json)"]) from None
+    try:
+        document = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise SceneFileError(
+            file, [f"not valid JSON: {error.msg} at line {error.lineno} column {error.colno}"]
+        ) from None
+    return parse_scene(document, file)
+
+
+def dump_scene(scene: Scene) -> str:
+    return scene.model_dump_json(indent=1, exclude_none=True) + "\n"
+
+
+def save_scene(scene: Scene, folder: str | Path) -> Path:
+    """Write `folder/scene.json` atomically (re-validating first, so no invalid document is written)."""
+    Scene.model_validate(scene.model_dump())
+    file = Path(folder) / SCENE_FILE
+    atomic_write_text(file, dump_scene(scene))
+    return file
+
+
+def scene_json_schema() -> dict[str, Any]:
+    """The JSON Schema of `scene.json` (draft 2020-12), as published in `schemas/scene.schema.json`."""
+    schema = Scene.model_json_schema(mode="validation")
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    return schema
