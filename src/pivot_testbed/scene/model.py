@@ -405,10 +405,12 @@ class Scene(_Model):
     distances: list[DistanceMatrix] = Field(default_factory=list)
     sfm_model: str | None = None
     """Folder of the COLMAP model used, relative to the scene folder (e.g. `sfm/models/0`)."""
+    points: str | None = None
+    """The sparse point cloud in the ENU world as a binary PLY, relative to the scene folder."""
     provenance: dict[str, Any] = Field(default_factory=dict)
     """How the scene was made: package version, stage settings, input hashes."""
 
-    @field_validator("sfm_model")
+    @field_validator("sfm_model", "points")
     @classmethod
     def _model_path(cls, value: str | None) -> str | None:
         return None if value is None else check_relative_path(value)
