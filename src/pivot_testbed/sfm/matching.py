@@ -1,0 +1,48 @@
+"""Matching plans: which image pairs COLMAP compares."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from enum import StrEnum
+from pathlib import Path
+
+import pycolmap
+
+from pivot_testbed.sfm.colmap_log import quiet_colmap
+
+
+class MatchingPlan(StrEnum):
+    EXHAUSTIVE = "exhaustive"
+    """Every pair: quadratic, the reference."""
+    SEQUENTIAL_SPATIAL = "sequential+spatial"
+    """Sequential within each trajectory (images are named in capture order) plus spatial neighbours
+    from the measured positions, across trajectories."""
+
+
+@dataclass(frozen=True)
+class MatchingOptions:
+    sequential_overlap: int = 8
+    """Neighbours in capture order matched with each image."""
+    spatial_neighbors: int = 12
+    """Nearest measured positions matched with each image (any trajectory)."""
+    spatial_max_distance_m: float = 60.0
+
+
+def match(database_path: Path, plan: MatchingPlan, options: MatchingOptions = MatchingOptions()) -> float:
+    """Match features with `plan`; returns the time it took in seconds."""
+    quiet_colmap()
+    start = time.perf_counter()
+    if plan is MatchingPlan.EXHAUSTIVE:
+        pycolmap.match_exhaustive(str(database_path), device=pycolmap.Device.cpu)
+    else:
+        sequential = pycolmap.SequentialPairingOptions()
+        sequential.overlap = options.sequential_overlap
+        sequential.quadratic_overlap = False
+        pycolmap.match_sequential(str(database_path), pairing_options=sequential, device=pycolmap.Device.cpu)
+        spatial = pycolmap.SpatialPairingOptions()
+        spatial.ignore_z = False  # drones fly at several altitudes: height separates views
+        spatial.max_num_neighbors = options.spatial_neighbors
+        spatial.max_distance = options.spatial_max_distance_m
+        pycolmap.match_spatial(str(database_path), pairing_options=spatial, device=pycolmap.Device.cpu)
+    return time.perf_counter() - start
