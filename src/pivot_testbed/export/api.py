@@ -1,0 +1,211 @@
+"""`export_scene`: a processed scene -> what a reconstruction method reads, under one condition.
+
+Steps: split the frames under the condition (`split`), take or compute the benchmark's normalization
+(`normalization`), decide how nerfstudio holds the camera models (`nerfstudio.plan_camera_models`), then
+write into a staging folder (`staging`) the images, the format's files (`transforms.json` +
+`sparse_pc.ply`, or `sparse/0/`), `eval_cameras.json` and `manifest.json`, and rename it into place.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pivot_testbed.export.colmap import write_colmap_model
+from pivot_testbed.export.condition import ExportFormat, ExportOptions
+from pivot_testbed.export.eval_cameras import eval_cameras_document
+from pivot_testbed.export.images import Placement, image_size, link_or_copy, write_downscaled
+from pivot_testbed.export.layout import (
+    COLMAP_MODEL,
+    EVAL_CAMERAS,
+    IMAGES,
+    MANIFEST,
+    SPARSE_PLY,
+    TRANSFORMS,
+    ExportedFrame,
+    ExportPoints,
+    downscaled_path,
+    image_name,
+)
+from pivot_testbed.export.manifest import SceneReference, manifest_document
+from pivot_testbed.export.nerfstudio import CameraModelPlan, plan_camera_models, transforms_document
+from pivot_testbed.export.normalization import Normalization, compute_normalization
+from pivot_testbed.export.split import FrameSplit, SplitPlan, plan_split
+from pivot_testbed.export.staging import check_target, staged_folder
+from pivot_testbed.export.undistort import Undistortion, undistort_image, undistortion_for
+from pivot_testbed.scene.enums import CameraModel
+from pivot_testbed.scene.io import load_scene, scene_file
+from pivot_testbed.scene.model import Scene
+from pivot_testbed.scene.points import PointCloud, read_points_ply, write_points_ply
+
+
+@dataclass(frozen=True)
+class ExportResult:
+    """What was written, for callers and the command line."""
+
+    out: Path
+    plan: SplitPlan
+    normalization: Normalization
+    normalization_origin: str
+    """`computed` (from the scene and the training trajectories) or `given`."""
+    camera_models: CameraModelPlan | None
+    """nerfstudio only."""
+    frames: tuple[ExportedFrame, ...]
+    manifest: dict[str, Any]
+
+
+def _check_not_scene(out: Path, scene_dir: Path) -> None:
+    target, scene = out.resolve(), scene_dir.resolve()
+    if target == scene or target in scene.parents:
+        raise ValueError(f"{out}: the output folder would replace the scene folder {scene_dir} (or a folder above it)")
+
+
+def _exported_frames(
+    plan: SplitPlan, normalization: Normalization, undistort: bool, scene_dir: Path
+) -> tuple[list[ExportedFrame], dict[str, Undistortion]]:
+    """The exported frames (with poses in the export's world) and the undistortion of each affected trajectory.
+
+    With `undistort`, every frame whose camera has a distortion model gets an undistorted PINHOLE copy for
+    the method to read; evaluation frames keep their captured image as well.
+    """
+    undistortions: dict[str, Undistortion] = {}
+    frames = []
+    for planned in plan.exported:
+        frame, pose = planned.frame, planned.pose
+        assert pose is not None  # exported frames always have a pose
+        name = frame.trajectory_name
+        intrinsics = plan.intrinsics[name]
+        width, height = image_size(scene_dir / frame.image)
+        if (width, height) != (intrinsics.width, intrinsics.height):
+            raise ValueError(
+                f"frame {frame.id}: image {frame.image} is {width}x{height} but its "
+                f"{intrinsics.source.value} intrinsics are {intrinsics.width}x{intrinsics.height}"
+            )
+        undistorted = undistort and intrinsics.model not in (CameraModel.SIMPLE_PINHOLE, CameraModel.PINHOLE)
+        if undistorted and name not in undistortions:
+            undistortions[name] = undistortion_for(intrinsics)
+        captured = f"{IMAGES}/{image_name(frame)}"
+        frames.append(
+            ExportedFrame(
+                id=frame.id,
+                trajectory=name,
+                split=planned.split,
+                image=f"{IMAGES}/{image_name(frame, undistorted=True)}" if undistorted else captured,
+                captured_image=None if undistorted and planned.split is FrameSplit.TRAIN else captured,
+                source_image=frame.image,
+                export_from_cam=normalization.pose_to_export(pose.world_from_cam),
+                translation_source=pose.translation_source,
+                rotation_source=pose.rotation_source,
+                fell_back=planned.fell_back,
+                intrinsics=intrinsics,
+                image_intrinsics=undistortions[name].pinhole if undistorted else intrinsics,
+                undistorted=undistorted,
+            )
+        )
+    return frames, undistortions
+
+
+def _write_images(
+    staging: Path,
+    frames: list[ExportedFrame],
+    undistortions: dict[str, Undistortion],
+    scene_dir: Path,
+    downscales: tuple[int, ...],
+) -> dict[str, int]:
+    """Link (else copy) the captured images, write the undistorted copies and every downscale."""
+    placements: Counter[str] = Counter()
+    for frame in frames:
+        source = scene_dir / frame.source_image
+        written = []
+        if frame.captured_image is not None:
+            placements[link_or_copy(source, staging / frame.captured_image).value] += 1
+            written.append(frame.captured_image)
+        if frame.undistorted:
+            undistort_image(source, staging / frame.image, undistortions[frame.trajectory])
+            placements[Placement.WRITTEN.value] += 1
+            written.append(frame.image)
+        for image in written:
+            for factor in downscales:
+                write_downscaled(staging / image, staging / downscaled_path(image, factor), factor)
+    return {p.value: placements[p.value] for p in Placement}
+
+
+def _points(scene: Scene, scene_dir: Path, normalization: Normalization) -> ExportPoints | None:
+    if scene.points is None:
+        return None
+    cloud = read_points_ply(scene_dir / scene.points)
+    return ExportPoints(normalization.points_to_export(cloud.positions_m), cloud.colors_rgb)
+
+
+def _dump(path: Path, document: dict[str, Any]) -> None:
+    path.write_text(json.dumps(document, indent=1) + "\n", encoding="utf-8")
+
+
+def export_scene(
+    scene_path: str | Path,
+    out: str | Path,
+    options: ExportOptions,
+    normalization: Normalization | None = None,
+    overwrite: bool = False,
+) -> ExportResult:
+    """Export the scene at `scene_path` (folder or scene.json) into the new folder `out` under `options`.
+
+    `normalization` is reused as given (pass the same one to every condition of a benchmark); None computes
+    it from the training trajectories with the default reference condition (`compute_normalization`),
+    which gives the same result for every condition with the same training trajectories.
+    Raises ValueError / FileExistsError / FileNotFoundError with a one-line message for bad input.
+    """
+    out = Path(out)
+    file = scene_file(scene_path)
+    scene = load_scene(file)
+    scene_dir = file.parent
+    _check_not_scene(out, scene_dir)
+    check_target(out, overwrite)
+    plan = plan_split(scene, options.condition, options.roles)
+    origin = "given" if normalization is not None else "computed"
+    if normalization is None:
+        normalization = compute_normalization(scene, plan.roles.train)
+    nerfstudio = options.format is ExportFormat.NERFSTUDIO
+    camera_models = plan_camera_models(plan, options.mixed_models) if nerfstudio else None
+    undistort = camera_models is not None and camera_models.undistort
+    frames, undistortions = _exported_frames(plan, normalization, undistort, scene_dir)
+    points = _points(scene, scene_dir, normalization)
+    header = {"scene": scene.name, "condition": options.condition.as_dict()}
+    with staged_folder(out, overwrite) as staging:
+        images = _write_images(staging, frames, undistortions, scene_dir, options.downscales)
+        files = {"images": IMAGES, "eval_cameras": EVAL_CAMERAS, "manifest": MANIFEST}
+        points_record: dict[str, Any] | None = None
+        if nerfstudio:
+            assert camera_models is not None
+            ply_file = None
+            if points is not None:
+                # PointCloud's positions here are export coordinates, not metres (same PLY layout).
+                write_points_ply(staging / SPARSE_PLY, PointCloud(points.xyz, points.colors_rgb))
+                points_record = {"source": scene.points, "count": len(points), "file": SPARSE_PLY}
+                ply_file = SPARSE_PLY
+            _dump(staging / TRANSFORMS, transforms_document(frames, normalization, camera_models, ply_file))
+            files["transforms"] = TRANSFORMS
+        else:
+            write_colmap_model(staging / COLMAP_MODEL, frames, points)
+            files["colmap_model"] = COLMAP_MODEL
+            if points is not None:
+                points_record = {"source": scene.points, "count": len(points), "file": f"{COLMAP_MODEL}/points3D.bin"}
+        _dump(staging / EVAL_CAMERAS, eval_cameras_document(frames, options.downscales, header))
+        manifest = manifest_document(
+            scene=SceneReference(scene.name, hashlib.sha256(file.read_bytes()).hexdigest(), str(scene_dir.resolve())),
+            options=options,
+            plan=plan,
+            normalization=normalization,
+            normalization_origin=origin,
+            frames=frames,
+            images=images,
+            points=points_record,
+            camera_models=camera_models,
+            files=files,
+        )
+        _dump(staging / MANIFEST, manifest)
+    return ExportResult(out, plan, normalization, origin, camera_models, tuple(frames), manifest)

@@ -1,0 +1,314 @@
+"""Trajectory roles and the per-frame split of an export.
+
+Every frame of a training or evaluation trajectory gets one `FrameSplit`:
+
+- `train`: a training frame (pose under the training pose condition);
+- `seen`: held out of a training trajectory for evaluation (pose under the evaluation pose condition);
+- `unseen`: a frame of an evaluation trajectory (pose under the evaluation pose condition);
+- `dropped`: lacks an asked-for pose source and the policy is `drop` (an unregistered frame under `O?`);
+- `skipped`: usable, but left out by `max_frames`.
+
+Frames are drawn over the *usable* frames of a trajectory (those with a pose under the condition): first
+`max_frames` of them evenly spaced, then the held-out share. The seeded draw ranks all frames of a
+trajectory by one permutation that depends only on the seed and the trajectory's name, and holds out the
+first ones of that ranking that are usable, so two conditions with almost the same usable frames hold out
+almost the same frames.
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+from enum import StrEnum
+from typing import Any
+
+import numpy as np
+
+from pivot_testbed.export.condition import ExportCondition, Roles
+from pivot_testbed.scene.conditions import ChosenPose, PoseCondition, select_pose
+from pivot_testbed.scene.enums import AltitudeBand, CameraDirection, MotionType
+from pivot_testbed.scene.model import Frame, Intrinsics, Scene, Trajectory
+
+
+class FrameSplit(StrEnum):
+    TRAIN = "train"
+    SEEN = "seen"
+    UNSEEN = "unseen"
+    DROPPED = "dropped"
+    SKIPPED = "skipped"
+
+    @property
+    def exported(self) -> bool:
+        return self in (FrameSplit.TRAIN, FrameSplit.SEEN, FrameSplit.UNSEEN)
+
+    @property
+    def is_eval(self) -> bool:
+        return self in (FrameSplit.SEEN, FrameSplit.UNSEEN)
+
+
+_DEFAULT_TRAVERSAL_DIRECTIONS = frozenset({"forward", "left", "right"})
+DEFAULT_TRAIN_RULE = (
+    "inward orbits (motion orbit, camera scene_inward) and low traversals named forward/left/right "
+    "(motion traversal, altitude low), else the first trajectory"
+)
+
+
+def is_default_train(trajectory: Trajectory) -> bool:
+    """Whether a trajectory belongs to the BM1-style default training set (see `DEFAULT_TRAIN_RULE`)."""
+    metadata = trajectory.metadata
+    if metadata.motion_type is MotionType.ORBIT and metadata.camera_direction is CameraDirection.SCENE_INWARD:
+        return True
+    return (
+        metadata.motion_type is MotionType.TRAVERSAL
+        and metadata.altitude_band is AltitudeBand.LOW
+        and bool(_DEFAULT_TRAVERSAL_DIRECTIONS & set(trajectory.name.lower().split("_")))
+    )
+
+
+@dataclass(frozen=True)
+class ResolvedRoles:
+    """The trajectories of each role, in scene order, and which lists came from the defaults."""
+
+    train: tuple[str, ...]
+    eval: tuple[str, ...]
+    unused: tuple[str, ...]
+    train_defaulted: bool
+    eval_defaulted: bool
+
+    def role_of(self, name: str) -> str:
+        return "train" if name in self.train else "eval" if name in self.eval else "unused"
+
+    def describe(self) -> str:
+        """One line saying what was chosen and why, for the screen."""
+        train_how = f"default: {DEFAULT_TRAIN_RULE}" if self.train_defaulted else "given"
+        eval_how = "default: every other trajectory" if self.eval_defaulted else "given"
+        unused = f"; unused: {', '.join(self.unused)}" if self.unused else ""
+        return (
+            f"train: {', '.join(self.train)} ({train_how}); "
+            f"eval: {', '.join(self.eval) or '(none)'} ({eval_how}){unused}"
+        )
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "train": list(self.train),
+            "eval": list(self.eval),
+            "unused": list(self.unused),
+            "train_chosen_by": f"default ({DEFAULT_TRAIN_RULE})" if self.train_defaulted else "given",
+            "eval_chosen_by": "default (every trajectory that does not train)" if self.eval_defaulted else "given",
+        }
+
+
+def _checked_names(scene: Scene, names: Sequence[str], option: str) -> tuple[str, ...]:
+    unique = tuple(dict.fromkeys(names))
+    if not unique:
+        raise ValueError(f"{option}: the list of trajectories is empty")
+    unknown = [name for name in unique if name not in scene.trajectory_names]
+    if unknown:
+        raise ValueError(
+            f"{option}: unknown trajectory {', '.join(repr(n) for n in unknown)}; "
+            f"scene {scene.name!r} has: {', '.join(scene.trajectory_names)}"
+        )
+    return unique
+
+
+def resolve_roles(scene: Scene, roles: Roles) -> ResolvedRoles:
+    """Check the given trajectory lists against the scene and fill in the defaults."""
+    if not scene.trajectories:
+        raise ValueError(f"scene {scene.name!r} has no trajectories")
+    given_train = None if roles.train is None else set(_checked_names(scene, roles.train, "train"))
+    given_eval = None if roles.eval is None else set(_checked_names(scene, roles.eval, "eval"))
+    if given_train is not None and given_eval is not None:
+        overlap = [name for name in scene.trajectory_names if name in given_train & given_eval]
+        if overlap:
+            raise ValueError(f"trajectories listed both to train and to evaluate: {', '.join(overlap)}")
+    if given_train is None:
+        excluded = given_eval or set()
+        candidates = [t.name for t in scene.trajectories if t.name not in excluded]
+        if not candidates:
+            raise ValueError("every trajectory of the scene is listed to evaluate: none is left to train")
+        train_set = {t.name for t in scene.trajectories if is_default_train(t) and t.name not in excluded}
+        train_set = train_set or {candidates[0]}
+    else:
+        train_set = given_train
+    eval_set = given_eval if given_eval is not None else set(scene.trajectory_names) - train_set
+    in_order = scene.trajectory_names
+    return ResolvedRoles(
+        train=tuple(n for n in in_order if n in train_set),
+        eval=tuple(n for n in in_order if n in eval_set),
+        unused=tuple(n for n in in_order if n not in train_set | eval_set),
+        train_defaulted=given_train is None,
+        eval_defaulted=given_eval is None,
+    )
+
+
+@dataclass(frozen=True)
+class PlannedFrame:
+    """One frame of a training or evaluation trajectory, its split and (if exported) its chosen pose."""
+
+    frame: Frame
+    split: FrameSplit
+    pose: ChosenPose | None
+    """`world_from_cam` in the scene's ENU world (OpenCV axes) and the sources used; None unless exported."""
+    condition: PoseCondition
+    """The pose condition the frame was asked under (training or evaluation)."""
+
+    @property
+    def fell_back(self) -> bool:
+        return self.pose is not None and self.pose.fell_back(self.condition)
+
+
+@dataclass(frozen=True)
+class TrajectoryCounts:
+    role: str
+    frames: int
+    train: int
+    seen: int
+    unseen: int
+    dropped: int
+    skipped: int
+    fallback: int
+    """Exported frames whose pose fell back to the measured source for a part."""
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
+class SplitPlan:
+    roles: ResolvedRoles
+    frames: tuple[PlannedFrame, ...]
+    """Every frame of the training and evaluation trajectories, in scene order."""
+    intrinsics: dict[str, Intrinsics]
+    """The condition's intrinsics of each training and evaluation trajectory."""
+
+    @property
+    def exported(self) -> tuple[PlannedFrame, ...]:
+        return tuple(f for f in self.frames if f.split.exported)
+
+    def counts(self) -> dict[str, TrajectoryCounts]:
+        out = {}
+        for name in (*self.roles.train, *self.roles.eval):
+            mine = [f for f in self.frames if f.frame.trajectory_name == name]
+            out[name] = TrajectoryCounts(
+                role=self.roles.role_of(name),
+                frames=len(mine),
+                fallback=sum(f.fell_back for f in mine),
+                **{split.value: sum(f.split is split for f in mine) for split in FrameSplit},
+            )
+        return out
+
+
+def _check_sources(scene: Scene, condition: ExportCondition, roles: ResolvedRoles) -> None:
+    available = scene.pose_sources()
+    needed = condition.poses.sources | condition.eval_pose_condition.sources
+    missing = sorted(source.value for source in needed - available)
+    if missing:
+        have = ", ".join(sorted(source.value for source in available)) or "none"
+        raise ValueError(
+            f"pose condition {condition.poses.code}/{condition.eval_pose_condition.code} needs {', '.join(missing)} "
+            f"poses, which scene {scene.name!r} lacks (it has: {have})"
+        )
+    lacking = []
+    for name in (*roles.train, *roles.eval):
+        trajectory = scene.trajectory(name)
+        if condition.intrinsics not in trajectory.intrinsics:
+            have = ", ".join(sorted(s.value for s in trajectory.intrinsics)) or "none"
+            lacking.append(f"{name} (it has: {have})")
+    if lacking:
+        raise ValueError(f"intrinsics source {condition.intrinsics.value!r} missing for {'; '.join(lacking)}")
+
+
+def evenly_spaced(count: int, keep: int | None) -> list[int]:
+    """Indices of `keep` of `count` items evenly spaced from the first to the last, halves rounded up
+    (all if keep is None)."""
+    if keep is None or keep >= count:
+        return list(range(count))
+    if keep == 1:
+        return [0]
+    return [int(i) for i in np.floor(np.linspace(0.0, count - 1.0, keep) + 0.5)]
+
+
+def _ranking(trajectory: Trajectory, seed: int) -> list[int]:
+    """A permutation of the trajectory's frame positions that depends only on the seed and its name."""
+    rng = np.random.default_rng([seed, zlib.crc32(trajectory.name.encode("utf-8"))])
+    return [int(i) for i in rng.permutation(len(trajectory.frames))]
+
+
+def _train_trajectory(trajectory: Trajectory, condition: ExportCondition, roles: Roles) -> list[PlannedFrame]:
+    train_condition, eval_condition = condition.poses, condition.eval_pose_condition
+    train_poses = [select_pose(f, train_condition, condition.unregistered) for f in trajectory.frames]
+    usable = [i for i, pose in enumerate(train_poses) if pose is not None]
+    kept = [usable[j] for j in evenly_spaced(len(usable), roles.max_frames)]
+    eval_poses = {i: select_pose(trajectory.frames[i], eval_condition, condition.unregistered) for i in kept}
+    eligible = {i for i in kept if eval_poses[i] is not None}
+    holdout = roles.holdout
+    if holdout.every is not None:
+        held = {i for position, i in enumerate(kept) if position % holdout.every == 0 and i in eligible}
+    else:
+        share = holdout.fraction or 0.0
+        wanted = min(math.floor(share * len(kept) + 0.5), len(eligible))
+        held = set([i for i in _ranking(trajectory, roles.seed) if i in eligible][:wanted])
+    planned = []
+    kept_set = set(kept)
+    for i, frame in enumerate(trajectory.frames):
+        if train_poses[i] is None:
+            planned.append(PlannedFrame(frame, FrameSplit.DROPPED, None, train_condition))
+        elif i not in kept_set:
+            planned.append(PlannedFrame(frame, FrameSplit.SKIPPED, None, train_condition))
+        elif i in held:
+            planned.append(PlannedFrame(frame, FrameSplit.SEEN, eval_poses[i], eval_condition))
+        else:
+            planned.append(PlannedFrame(frame, FrameSplit.TRAIN, train_poses[i], train_condition))
+    return planned
+
+
+def _eval_trajectory(trajectory: Trajectory, condition: ExportCondition, roles: Roles) -> list[PlannedFrame]:
+    eval_condition = condition.eval_pose_condition
+    poses = [select_pose(f, eval_condition, condition.unregistered) for f in trajectory.frames]
+    usable = [i for i, pose in enumerate(poses) if pose is not None]
+    kept = {usable[j] for j in evenly_spaced(len(usable), roles.max_frames)}
+    planned = []
+    for i, frame in enumerate(trajectory.frames):
+        if poses[i] is None:
+            planned.append(PlannedFrame(frame, FrameSplit.DROPPED, None, eval_condition))
+        elif i not in kept:
+            planned.append(PlannedFrame(frame, FrameSplit.SKIPPED, None, eval_condition))
+        else:
+            planned.append(PlannedFrame(frame, FrameSplit.UNSEEN, poses[i], eval_condition))
+    return planned
+
+
+def plan_split(scene: Scene, condition: ExportCondition, roles: Roles) -> SplitPlan:
+    """Resolve the roles, check the scene has every source the condition needs, and split every frame.
+
+    Raises ValueError for an unknown trajectory, overlapping lists, a missing pose or intrinsics source,
+    or a condition under which no training frame is left.
+    """
+    resolved = resolve_roles(scene, roles)
+    _check_sources(scene, condition, resolved)
+    frames: list[PlannedFrame] = []
+    for trajectory in scene.trajectories:
+        if trajectory.name in resolved.train:
+            frames += _train_trajectory(trajectory, condition, roles)
+        elif trajectory.name in resolved.eval:
+            frames += _eval_trajectory(trajectory, condition, roles)
+    plan = SplitPlan(
+        roles=resolved,
+        frames=tuple(frames),
+        intrinsics={
+            name: scene.trajectory(name).intrinsics[condition.intrinsics] for name in (*resolved.train, *resolved.eval)
+        },
+    )
+    if not any(f.split is FrameSplit.TRAIN for f in plan.frames):
+        usable = ", ".join(
+            f"{name} ({counts.frames - counts.dropped} of {counts.frames} usable)"
+            for name, counts in plan.counts().items()
+            if counts.role == "train"
+        )
+        raise ValueError(
+            f"no training frame under pose condition {condition.poses.code} with unregistered frames "
+            f"{condition.unregistered.value!r}: {usable}"
+        )
+    return plan
