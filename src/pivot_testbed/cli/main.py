@@ -12,7 +12,7 @@ from typing import Any
 import typer
 
 from pivot_testbed import __version__
-from pivot_testbed.cli import calibrate, export_command, scene_commands
+from pivot_testbed.cli import calibrate, export_command, process_command, scene_commands, synth_command, view_command
 from pivot_testbed.cli.errors import user_errors
 
 app = typer.Typer(
@@ -44,9 +44,11 @@ def _register(target: typer.Typer, name: str, command: Callable[..., Any]) -> No
 _register(app, "schema", scene_commands.schema)
 _register(app, "info", scene_commands.info)
 _register(app, "distance", scene_commands.distance)
+_register(app, "process", process_command.process)
 _register(app, "export", export_command.export)
 _register(app, "calibrate", calibrate.calibrate)
 _register(app, "demo", scene_commands.demo)
+_register(app, "synth", synth_command.synth)
 
 
 def main() -> None:

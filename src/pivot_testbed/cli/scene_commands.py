@@ -47,12 +47,36 @@ def info(scene_path: SceneArg, as_json: JsonOpt = False) -> None:
             ",".join(row["intrinsics_sources"]),
         )
     console.print(table)
+    stats = summary["stats"]
+    if stats is not None:
+        scene_table = Table(title="scene statistics (PIVOT v1 scene table)", title_justify="left")
+        columns = {
+            "frames": "frames",
+            "registered": "registered",
+            "registration_rate": "%",
+            "sparse_points": "sparse points",
+            "aabb_diagonal_m": "AABB diagonal (m)",
+            "mean_reprojection_error_px": "mean reproj. error (px)",
+            "mean_track_length": "mean track length",
+        }
+        for label in columns.values():
+            scene_table.add_column(label, justify="right")
+        scene_table.add_row(*(_cell(key, stats.get(key)) for key in columns))
+        console.print(scene_table)
     console.print(
         f"registered {summary['registered']}/{summary['frames']} ({summary['registration_rate']:.1%}); "
         f"pose sources: {', '.join(summary['pose_sources'])}; origin "
         f"{summary['origin']['latitude_deg']:.6f}, {summary['origin']['longitude_deg']:.6f}, "
         f"{summary['origin']['height_m']:.1f} m"
     )
+
+
+def _cell(key: str, value: object) -> str:
+    if value is None:
+        return "-"
+    if key == "registration_rate" and isinstance(value, float):
+        return f"{value:.1%}"
+    return f"{value:.3f}" if isinstance(value, float) else str(value)
 
 
 def _distance_document(result: SceneDistances, variants: list[Variant]) -> dict[str, Any]:

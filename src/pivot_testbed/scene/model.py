@@ -185,8 +185,12 @@ class Frame(_Model):
     """Path of the image relative to the scene folder (POSIX separators)."""
     timestamp: datetime | None = None
     """Capture time (timezone-aware where the device states one)."""
+    source_file: str | None = None
+    """The raw file the frame came from, relative to the raw capture folder (the photo, or the video)."""
     source_index: int | None = None
-    """Index of the frame in its source (the video frame number, or the photo's position)."""
+    """Index of the frame in its source: the video frame number (0-based), or the photo's position."""
+    source_time_s: float | None = None
+    """Presentation time of a video frame from the start of its video (seconds)."""
     raw: RawReadings | None = None
     poses: dict[PoseSource, Pose] = Field(default_factory=dict)
     registered: bool = False

@@ -1,0 +1,85 @@
+"""The device adapter interface: a trajectory's raw files -> frames with timestamps and raw readings.
+
+A new device is one module that implements `DeviceAdapter` and registers itself under its
+`capture_device` key (the value of that field in `trajectories_metadata.json`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+from typing import Protocol
+
+from pivot_testbed.scene.enums import YawSource
+from pivot_testbed.scene.model import RawReadings, TrajectoryMetadata
+
+
+@dataclass(frozen=True)
+class CapturedFrame:
+    """One frame a device adapter found, before anything is sampled or written.
+
+    For a photo, `source` is the image file and `video_frame_index` is None. For a video, there is
+    one CapturedFrame per decoded video frame: `source` is the video file, `video_frame_index` the
+    frame number (0-based, decode order = presentation order) and `video_time_s` its presentation
+    time from the start of the video; the raw readings are the telemetry interpolated to that time.
+    """
+
+    source: Path
+    raw: RawReadings
+    timestamp: datetime | None = None
+    video_frame_index: int | None = None
+    video_time_s: float | None = None
+
+
+@dataclass(frozen=True)
+class AdapterOptions:
+    yaw_source: YawSource = YawSource.GIMBAL
+    """Which yaw orients the camera (recorded in the scene)."""
+    max_clock_offset_s: float = 2.0
+    """Largest accepted disagreement between the clocks of a video, its telemetry and a flight log."""
+    utc_offset_hours: float = 0.0
+    """Offset of the device's local clock from UTC (DJI writes local time without a zone)."""
+    flight_logs: tuple[Path, ...] = field(default_factory=tuple)
+    """Flight log CSVs that may cover the trajectory's videos (attitude for consumer SRTs)."""
+
+
+@dataclass(frozen=True)
+class TrajectoryFiles:
+    """What an adapter read from a trajectory folder: its frames and the files it used or ignored."""
+
+    frames: list[CapturedFrame]
+    used: list[Path]
+    """Files that contributed (images, videos, telemetry)."""
+    recognised: list[Path]
+    """Files the device writes that carry nothing needed here (e.g. DJI .LRF proxies, thumbnails)."""
+    unrecognised: list[Path]
+    """Files the adapter does not know; listed in one warning by the caller."""
+
+
+class DeviceAdapter(Protocol):
+    """Reads one trajectory's folder of raw files into frames."""
+
+    name: str
+
+    def read_trajectory(
+        self, folder: Path, name: str, metadata: TrajectoryMetadata, options: AdapterOptions
+    ) -> TrajectoryFiles: ...
+
+
+_ADAPTERS: dict[str, Callable[[], DeviceAdapter]] = {}
+
+
+def register_adapter(capture_device: str, factory: Callable[[], DeviceAdapter]) -> None:
+    _ADAPTERS[capture_device] = factory
+
+
+def adapter_for(capture_device: str) -> DeviceAdapter:
+    """The adapter registered for `capture_device` (error naming the known ones)."""
+    from pivot_testbed.capture import builtin_adapters  # noqa: F401  (registers the shipped adapters)
+
+    if capture_device not in _ADAPTERS:
+        known = ", ".join(sorted(_ADAPTERS)) or "none"
+        raise ValueError(f"unknown capture_device {capture_device!r}: known devices are {known}")
+    return _ADAPTERS[capture_device]()

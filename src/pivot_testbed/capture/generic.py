@@ -1,0 +1,295 @@
+"""The generic device adapter (``capture_device: generic``): images plus a CSV of their poses.
+
+The trajectory folder holds the images and ``poses.csv``, one row per image, in capture order::
+
+    # origin: 46.5, 7.25, 500.0
+    image,east_m,north_m,up_m,qw,qx,qy,qz,timestamp
+    IMG_0001.JPG,0.0,0.0,30.0,0.0,0.7071068,-0.7071068,0.0,2026-12-13T10:15:00+01:00
+
+Columns (names exact; an unknown column is an error, so that a typo cannot pass):
+
+- ``image``: the file name, in the trajectory folder.
+- the position, one of: ``latitude_deg, longitude_deg, height_m`` (WGS84, ellipsoidal height in metres),
+  or ``east_m, north_m, up_m`` (local East-North-Up metres about an origin that a comment line
+  ``# origin: latitude_deg, longitude_deg, height_m`` states; converted to WGS84 exactly, through pymap3d).
+- the camera attitude, one of: ``yaw_deg, pitch_deg, roll_deg`` (DJI convention: yaw clockwise from
+  north, pitch -90 = nadir, NED_from_FRD = Rz(yaw) Ry(pitch) Rx(roll)), or ``qw, qx, qy, qz`` (the
+  world_from_cam rotation, ENU world, OpenCV camera axes, scalar first, unit norm within 1e-3).
+- optional: ``timestamp`` (ISO 8601; without a zone it is taken at ``utc_offset_hours``),
+  ``horizontal_accuracy_m``, ``vertical_accuracy_m`` (1-sigma, metres).
+
+RawReadings has no field for a quaternion, so a quaternion is stored as the DJI angles of the same
+rotation (`dji_angles_from_rotation`): the rotation is recovered from them to rounding (at nadir, where
+yaw and roll merge, as a different split of the same rotation). The camera attitude goes into the
+``gimbal_*`` fields (``attitude_source`` ``csv:gimbal``); the CSV has no aircraft attitude, so
+``yaw_source = flight`` is refused. ``height_m`` goes into ``absolute_altitude_m``
+(``position_source`` ``csv``). Errors name the CSV, its line and the column.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
+from datetime import datetime, timedelta, timezone
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+from scipy.spatial.transform import Rotation
+
+from pivot_testbed.capture.adapter import AdapterOptions, CapturedFrame, TrajectoryFiles
+from pivot_testbed.geometry.dji import dji_angles_from_rotation
+from pivot_testbed.geometry.geodesy import geodetic_from_enu
+from pivot_testbed.scene.enums import YawSource
+from pivot_testbed.scene.model import GeodeticOrigin, RawReadings, TrajectoryMetadata
+
+GENERIC_DEVICE = "generic"
+POSES_CSV = "poses.csv"
+IMAGE_SUFFIXES = frozenset({".jpg", ".jpeg", ".png", ".tif", ".tiff"})
+
+WGS84_COLUMNS = ("latitude_deg", "longitude_deg", "height_m")
+ENU_COLUMNS = ("east_m", "north_m", "up_m")
+ANGLE_COLUMNS = ("yaw_deg", "pitch_deg", "roll_deg")
+QUATERNION_COLUMNS = ("qw", "qx", "qy", "qz")
+OPTIONAL_COLUMNS = ("timestamp", "horizontal_accuracy_m", "vertical_accuracy_m")
+_KNOWN = ("image", *WGS84_COLUMNS, *ENU_COLUMNS, *ANGLE_COLUMNS, *QUATERNION_COLUMNS, *OPTIONAL_COLUMNS)
+_QUATERNION_NORM_TOLERANCE = 1e-3
+_SYSTEM_NAMES = frozenset({".ds_store", "thumbs.db", "desktop.ini"})
+
+
+class GenericAdapter:
+    """Reads a folder of images with ``poses.csv`` (see the module doc)."""
+
+    def __init__(self, name: str = GENERIC_DEVICE) -> None:
+        self.name = name
+
+    def read_trajectory(
+        self, folder: Path, name: str, metadata: TrajectoryMetadata, options: AdapterOptions
+    ) -> TrajectoryFiles:
+        """The frames of ``poses.csv``, in its row order.
+
+        Raises:
+            ValueError: the folder or CSV is missing, ``yaw_source`` is ``flight``, or the CSV is
+                malformed / names a missing or undecodable image (CSV, line and column named).
+        """
+        folder = Path(folder)
+        table = folder / POSES_CSV
+        if not table.is_file():
+            raise ValueError(f"trajectory {name!r}: {table} not found (the generic adapter reads the poses from it)")
+        if options.yaw_source is YawSource.FLIGHT:
+            raise ValueError(
+                f"{table}: the CSV gives the camera's attitude only; yaw_source=flight needs an aircraft yaw"
+            )
+        frames = [
+            CapturedFrame(source=row.image, raw=row.raw, timestamp=row.timestamp) for row in _read_rows(table, options)
+        ]
+        if not frames:
+            raise ValueError(f"{table}: no image row")
+        used = [table, *(frame.source for frame in frames)]
+        chosen = set(used)
+        others = [path for path in sorted(folder.iterdir()) if path not in chosen]
+        recognised = [path for path in others if path.is_file() and _is_system_file(path)]
+        return TrajectoryFiles(
+            frames=frames,
+            used=used,
+            recognised=recognised,
+            unrecognised=[path for path in others if path not in recognised],
+        )
+
+
+@dataclass(frozen=True)
+class _Row:
+    image: Path
+    raw: RawReadings
+    timestamp: datetime | None
+
+
+@dataclass(frozen=True)
+class _Cells:
+    """One CSV row by column name, with where it is, for errors."""
+
+    table: Path
+    line: int
+    cells: dict[str, str]
+
+    def error(self, column: str, reason: str) -> ValueError:
+        return ValueError(f"{self.table}:{self.line}: column {column!r}: {reason}")
+
+    def number(self, column: str) -> float:
+        text = self.cells[column].strip()
+        try:
+            value = float(text)
+        except ValueError:
+            raise self.error(column, f"not a number: {text!r}") from None
+        if not math.isfinite(value):
+            raise self.error(column, f"not a finite number: {text!r}")
+        return value
+
+    def optional_number(self, column: str) -> float | None:
+        if not self.cells.get(column, "").strip():
+            return None
+        value = self.number(column)
+        if value < 0:
+            raise self.error(column, f"an accuracy must be >= 0, got {value}")
+        return value
+
+
+def _read_rows(table: Path, options: AdapterOptions) -> Iterator[_Row]:
+    origin, lines = _data_lines(table)
+    if not lines:
+        raise ValueError(f"{table}: no header line")
+    header_line, header_text = lines[0]
+    header = [name.strip() for name in next(csv.reader([header_text]))]
+    position, attitude = _check_header(table, header_line, header, origin)
+    seen: dict[str, int] = {}
+    zone = timezone(timedelta(hours=options.utc_offset_hours))
+    for line, text in lines[1:]:
+        values = next(csv.reader([text]))
+        if len(values) != len(header):
+            raise ValueError(f"{table}:{line}: {len(values)} fields, the header names {len(header)}")
+        row = _Cells(table, line, dict(zip(header, values, strict=True)))
+        image = _image(row, table.parent, seen)
+        latitude, longitude, height = _position(row, position, origin)
+        yaw, pitch, roll = _attitude(row, attitude)
+        raw = RawReadings(
+            latitude_deg=latitude,
+            longitude_deg=longitude,
+            absolute_altitude_m=height,
+            gimbal_yaw_deg=yaw,
+            gimbal_pitch_deg=pitch,
+            gimbal_roll_deg=roll,
+            horizontal_accuracy_m=row.optional_number("horizontal_accuracy_m"),
+            vertical_accuracy_m=row.optional_number("vertical_accuracy_m"),
+            position_source="csv",
+            attitude_source="csv:gimbal",
+        )
+        yield _Row(image=image, raw=raw, timestamp=_timestamp(row, zone))
+
+
+def _data_lines(table: Path) -> tuple[GeodeticOrigin | None, list[tuple[int, str]]]:
+    """The ``# origin:`` comment (if any) and the non-comment, non-blank lines with their numbers."""
+    origin: GeodeticOrigin | None = None
+    lines: list[tuple[int, str]] = []
+    for number, text in enumerate(table.read_text(encoding="utf-8-sig").splitlines(), start=1):
+        stripped = text.strip()
+        if not stripped:
+            continue
+        if not stripped.startswith("#"):
+            lines.append((number, text))
+            continue
+        key, colon, value = stripped[1:].partition(":")
+        if colon and key.strip().lower() == "origin":
+            if origin is not None:
+                raise ValueError(f"{table}:{number}: a second '# origin:' line")
+            origin = _origin(table, number, value)
+    return origin, lines
+
+
+def _origin(table: Path, line: int, text: str) -> GeodeticOrigin:
+    parts = [part.strip() for part in text.split(",")]
+    expected = "expected '# origin: latitude_deg, longitude_deg, height_m'"
+    try:
+        latitude, longitude, height = (float(part) for part in parts)
+    except ValueError:
+        raise ValueError(f"{table}:{line}: origin: {expected}, got {text.strip()!r}") from None
+    if not all(math.isfinite(v) for v in (latitude, longitude, height)) or abs(latitude) > 90 or abs(longitude) > 180:
+        raise ValueError(f"{table}:{line}: origin: out of range or not finite: {text.strip()!r}")
+    return GeodeticOrigin(latitude_deg=latitude, longitude_deg=longitude, height_m=height)
+
+
+def _check_header(
+    table: Path, line: int, header: list[str], origin: GeodeticOrigin | None
+) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """Which position and attitude column sets the header uses."""
+    unknown = [name for name in header if name not in _KNOWN]
+    if unknown:
+        raise ValueError(f"{table}:{line}: unknown column(s) {unknown}; the known ones are {list(_KNOWN)}")
+    duplicated = sorted({name for name in header if header.count(name) > 1})
+    if duplicated:
+        raise ValueError(f"{table}:{line}: column(s) {duplicated} appear more than once")
+    if "image" not in header:
+        raise ValueError(f"{table}:{line}: missing column 'image'")
+    position = _one_set(table, line, header, "position", (WGS84_COLUMNS, ENU_COLUMNS))
+    attitude = _one_set(table, line, header, "attitude", (ANGLE_COLUMNS, QUATERNION_COLUMNS))
+    if position == ENU_COLUMNS and origin is None:
+        raise ValueError(f"{table}: ENU columns need a '# origin: latitude_deg, longitude_deg, height_m' line")
+    return position, attitude
+
+
+def _one_set(
+    table: Path, line: int, header: list[str], what: str, choices: tuple[tuple[str, ...], ...]
+) -> tuple[str, ...]:
+    started = [columns for columns in choices if set(columns) & set(header)]
+    if len(started) > 1:
+        raise ValueError(f"{table}:{line}: two {what}s given ({' and '.join(map(str, started))}); keep one")
+    if not started:
+        options = " or ".join(", ".join(columns) for columns in choices)
+        raise ValueError(f"{table}:{line}: missing {what} columns: expected {options}")
+    missing = [name for name in started[0] if name not in header]
+    if missing:
+        raise ValueError(f"{table}:{line}: missing column(s) {missing} of the {what} {started[0]}")
+    return started[0]
+
+
+def _image(row: _Cells, folder: Path, seen: dict[str, int]) -> Path:
+    name = row.cells["image"].strip()
+    if not name or "/" in name or "\\" in name or name in (".", ".."):
+        raise row.error("image", f"expected a file name in the trajectory folder, got {name!r}")
+    if name in seen:
+        raise row.error("image", f"{name} is listed twice (first on line {seen[name]})")
+    seen[name] = row.line
+    path = folder / name
+    if not path.is_file():
+        raise row.error("image", f"{path} not found")
+    if path.suffix.lower() not in IMAGE_SUFFIXES:
+        raise row.error("image", f"{name} is not an image ({', '.join(sorted(IMAGE_SUFFIXES))})")
+    try:
+        with Image.open(path) as img:
+            img.draft("RGB", (max(1, img.width // 8), max(1, img.height // 8)))
+            img.load()
+    except (OSError, SyntaxError) as exc:
+        raise row.error("image", f"cannot decode {path} ({exc})") from exc
+    return path
+
+
+def _position(row: _Cells, columns: tuple[str, ...], origin: GeodeticOrigin | None) -> tuple[float, float, float]:
+    first, second, third = (row.number(column) for column in columns)
+    if columns == WGS84_COLUMNS:
+        if not (-90.0 <= first <= 90.0):
+            raise row.error("latitude_deg", f"out of [-90, 90]: {first}")
+        if not (-180.0 <= second <= 180.0):
+            raise row.error("longitude_deg", f"out of [-180, 180]: {second}")
+        return first, second, third
+    assert origin is not None  # _check_header refuses ENU columns without an origin
+    latitude, longitude, height = geodetic_from_enu(np.array([first, second, third]), origin)
+    return float(latitude[0]), float(longitude[0]), float(height[0])
+
+
+def _attitude(row: _Cells, columns: tuple[str, ...]) -> tuple[float, float, float]:
+    if columns == ANGLE_COLUMNS:
+        yaw, pitch, roll = (row.number(column) for column in columns)
+        return yaw, pitch, roll
+    w, x, y, z = (row.number(column) for column in columns)
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    if abs(norm - 1.0) > _QUATERNION_NORM_TOLERANCE:
+        raise row.error("qw", f"the quaternion (qw, qx, qy, qz) has norm {norm:.6f}, expected 1")
+    yaw_deg, pitch_deg, roll_deg = dji_angles_from_rotation(Rotation.from_quat([x, y, z, w]).as_matrix())
+    return float(yaw_deg[0]), float(pitch_deg[0]), float(roll_deg[0])
+
+
+def _timestamp(row: _Cells, zone: timezone) -> datetime | None:
+    text = row.cells.get("timestamp", "").strip()
+    if not text:
+        return None
+    try:
+        stamp = datetime.fromisoformat(text)
+    except ValueError:
+        raise row.error("timestamp", f"not an ISO 8601 time: {text!r}") from None
+    return stamp if stamp.tzinfo is not None else stamp.replace(tzinfo=zone)
+
+
+def _is_system_file(path: Path) -> bool:
+    name = path.name.lower()
+    return name in _SYSTEM_NAMES or name.startswith("._")

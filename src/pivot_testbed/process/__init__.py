@@ -1,0 +1,1 @@
+"""`pivot process`: a raw capture folder -> a processed scene, in resumable stages."""

@@ -1,0 +1,44 @@
+"""Settings of `pivot process`, recorded in the scene's provenance."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pivot_testbed.scene.enums import YawSource
+from pivot_testbed.sfm.matching import MatchingPlan
+
+
+@dataclass(frozen=True)
+class ProcessConfig:
+    yaw_source: YawSource = YawSource.GIMBAL
+    """Which DJI yaw orients the measured camera."""
+    min_distance_m: float = 0.3
+    """Keep a video frame when the camera moved at least this far since the last kept frame..."""
+    min_rotation_deg: float = 10.0
+    """...or turned at least this much (geodesic angle)."""
+    blur_threshold: float | None = None
+    """Reject video frames whose variance of the Laplacian is below this (None: keep all)."""
+    max_frames_per_trajectory: int | None = None
+    """Cap on kept video frames per trajectory, evenly spaced (None: no cap)."""
+    max_image_size: int = 1600
+    """Longest image side COLMAP extracts features at (pixels)."""
+    matching: MatchingPlan = MatchingPlan.SEQUENTIAL_SPATIAL
+    default_horizontal_accuracy_m: float = 1.5
+    """1-sigma GPS accuracy assumed when the files state none (consumer drone)."""
+    default_vertical_accuracy_m: float = 3.0
+    frame_sanity_sigmas: float = 5.0
+    """SfM is rejected when the median measured-to-optimized distance exceeds this many GPS sigmas."""
+    utc_offset_hours: float = 0.0
+    max_clock_offset_s: float = 2.0
+    calibration_files: dict[str, Path] = field(default_factory=dict)
+    """Explicit calibration file per trajectory (else chosen by capture mode, aspect ratio, lens)."""
+    seed: int = 0
+
+    def as_dict(self) -> dict[str, Any]:
+        out = asdict(self)
+        out["yaw_source"] = self.yaw_source.value
+        out["matching"] = self.matching.value
+        out["calibration_files"] = {k: str(v) for k, v in self.calibration_files.items()}
+        return out

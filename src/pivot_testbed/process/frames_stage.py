@@ -1,0 +1,167 @@
+"""Stage 1, frames: read each trajectory through its device adapter, sample videos, write the images.
+
+Photos are taken as they are (hard-linked, else copied, byte for byte). Videos are sampled by camera
+motion (a frame is kept when the camera moved `min_distance_m` or turned `min_rotation_deg`, geodesic,
+since the last kept frame), optionally filtered for blur and capped, and the kept frames are decoded
+once and written losslessly as PNG. Each frame records its source (file, video frame index, time).
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+from pivot_testbed.capture.adapter import AdapterOptions, CapturedFrame, adapter_for
+from pivot_testbed.capture.video import decode_frames, select_video_frames
+from pivot_testbed.fsutil import atomic_write_bytes
+from pivot_testbed.process.config import ProcessConfig
+from pivot_testbed.process.measured import measured_poses, origin_from_reading
+from pivot_testbed.process.raw_capture import RawCapture, RawTrajectory, load_calibration
+from pivot_testbed.scene.enums import CaptureMode, IntrinsicsSource
+from pivot_testbed.scene.model import Frame, GeodeticOrigin, Scene, Trajectory
+
+IMAGES_DIR = "images"
+Progress = Callable[[str, int, int], None]
+"""progress(trajectory, done, total)"""
+
+
+def _link_or_copy(source: Path, target: Path) -> None:
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.with_name(f".{target.name}.tmp")
+    tmp.unlink(missing_ok=True)
+    try:
+        os.link(source, tmp)
+    except OSError:
+        shutil.copyfile(source, tmp)
+    os.replace(tmp, target)
+
+
+def _write_png(path: Path, rgb: np.ndarray) -> None:
+    buffer = io.BytesIO()
+    Image.fromarray(rgb).save(buffer, format="PNG", compress_level=1)
+    atomic_write_bytes(path, buffer.getvalue())
+
+
+def _image_size(frame: CapturedFrame) -> tuple[int, int]:
+    if frame.video_frame_index is None:
+        with Image.open(frame.source) as image:
+            return image.size
+    import av
+
+    with av.open(str(frame.source)) as container:
+        stream = container.streams.video[0]
+        return stream.codec_context.width, stream.codec_context.height
+
+
+def _select(
+    trajectory: RawTrajectory, captured: list[CapturedFrame], origin: GeodeticOrigin, config: ProcessConfig
+) -> list[CapturedFrame]:
+    """Photos: all. Videos: the frames the motion, blur and cap rules keep."""
+    if trajectory.metadata.capture_mode is CaptureMode.PHOTOS:
+        return captured
+    names = [f"{trajectory.name}: {f.source.name} frame {f.video_frame_index}" for f in captured]
+    poses = measured_poses(
+        [f.raw for f in captured],
+        names,
+        origin,
+        config.yaw_source,
+        config.default_horizontal_accuracy_m,
+        config.default_vertical_accuracy_m,
+    )
+    world_from_cam = np.array([p.matrix for p in poses])
+    keep = select_video_frames(
+        captured,
+        world_from_cam,
+        min_distance_m=config.min_distance_m,
+        min_rotation_deg=config.min_rotation_deg,
+        blur_threshold=config.blur_threshold,
+        max_frames=config.max_frames_per_trajectory,
+    )
+    return [captured[i] for i in keep]
+
+
+def _write_images(scene_dir: Path, name: str, chosen: list[CapturedFrame], progress: Progress | None) -> list[str]:
+    """Write the chosen frames under images/<trajectory>/; returns their paths relative to the scene."""
+    folder = Path(IMAGES_DIR) / name
+    relative: list[str] = []
+    videos: dict[Path, list[tuple[int, int]]] = {}
+    for position, frame in enumerate(chosen):
+        if frame.video_frame_index is None:
+            path = folder / frame.source.name
+            _link_or_copy(frame.source, scene_dir / path)
+            relative.append(path.as_posix())
+            if progress:
+                progress(name, position + 1, len(chosen))
+        else:
+            relative.append((folder / f"{position:05d}.png").as_posix())
+            videos.setdefault(frame.source, []).append((frame.video_frame_index, position))
+    done = len(chosen) - sum(len(v) for v in videos.values())
+    for video, wanted in videos.items():
+        positions = dict(wanted)
+        for index, rgb in decode_frames(video, sorted(positions)):
+            _write_png(scene_dir / relative[positions[index]], rgb)
+            done += 1
+            if progress:
+                progress(name, done, len(chosen))
+    return relative
+
+
+def run_frames_stage(
+    raw: RawCapture, scene_dir: Path, scene_name: str, config: ProcessConfig, progress: Progress | None = None
+) -> tuple[Scene, list[str]]:
+    """Read, sample and write every trajectory; returns the scene (no poses yet) and warnings."""
+    options = AdapterOptions(
+        yaw_source=config.yaw_source,
+        max_clock_offset_s=config.max_clock_offset_s,
+        utc_offset_hours=config.utc_offset_hours,
+        flight_logs=raw.flight_logs,
+    )
+    warnings: list[str] = []
+    unknown = list(raw.unrecognised)
+    read = []
+    for trajectory in raw.trajectories:
+        adapter = adapter_for(trajectory.metadata.capture_device)
+        files = adapter.read_trajectory(trajectory.folder, trajectory.name, trajectory.metadata, options)
+        if not files.frames:
+            raise ValueError(f"{trajectory.folder}: trajectory {trajectory.name!r} has no frames")
+        unknown.extend(files.unrecognised)
+        read.append((trajectory, files.frames))
+    if unknown:
+        listing = ", ".join(str(p.relative_to(raw.root)) for p in unknown)
+        warnings.append(f"{len(unknown)} file(s) not recognised and ignored: {listing}")
+
+    first = read[0][1][0]
+    origin = origin_from_reading(first.raw, f"{read[0][0].name}: {first.source.name}")
+    trajectories = []
+    for trajectory, captured in read:
+        chosen = _select(trajectory, captured, origin, config)
+        calibration = load_calibration(trajectory, _image_size(chosen[0]))
+        images = _write_images(scene_dir, trajectory.name, chosen, progress)
+        frames = [
+            Frame(
+                id=f"{trajectory.name}/{position:04d}",
+                image=image,
+                timestamp=frame.timestamp,
+                source_file=frame.source.relative_to(raw.root).as_posix(),
+                source_index=frame.video_frame_index if frame.video_frame_index is not None else position,
+                source_time_s=frame.video_time_s,
+                raw=frame.raw,
+            )
+            for position, (frame, image) in enumerate(zip(chosen, images, strict=True))
+        ]
+        trajectories.append(
+            Trajectory(
+                name=trajectory.name,
+                metadata=trajectory.metadata,
+                intrinsics={IntrinsicsSource.CALIBRATED: calibration},
+                frames=frames,
+            )
+        )
+    scene = Scene(name=scene_name, origin=origin, yaw_source=config.yaw_source, trajectories=trajectories)
+    return scene, warnings

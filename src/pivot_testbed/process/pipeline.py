@@ -1,0 +1,198 @@
+"""The stages of `pivot process`, each resumable.
+
+After each stage the scene so far is saved atomically as `.pivot/<stage>.json` in the scene folder,
+with the fingerprint of the inputs and settings in `.pivot/state.json`. A re-run after a kill
+continues after the last finished stage; `from_stage` redoes from a stage on; changed settings or a
+changed capture folder redo everything. The final `scene.json` is written only by the last stage, so
+a failure never replaces a good scene with a partial one, and nothing already processed is lost.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import StrEnum
+from pathlib import Path
+from typing import Any
+
+from pivot_testbed import __version__
+from pivot_testbed.fsutil import atomic_write_text
+from pivot_testbed.process.config import ProcessConfig
+from pivot_testbed.process.frames_stage import Progress, run_frames_stage
+from pivot_testbed.process.measured import measured_poses
+from pivot_testbed.process.raw_capture import RawCapture, read_raw_capture
+from pivot_testbed.process.sfm_stage import run_sfm_stage
+from pivot_testbed.process.stats_stage import run_stats_stage
+from pivot_testbed.scene.enums import PoseSource
+from pivot_testbed.scene.io import dump_scene, load_scene, save_scene
+from pivot_testbed.scene.model import Scene
+
+STATE_DIR = ".pivot"
+LOG_FILE = "process.log"
+log = logging.getLogger("pivot_testbed.process")
+
+
+class Stage(StrEnum):
+    FRAMES = "frames"
+    MEASURED = "measured"
+    SFM = "sfm"
+    STATS = "stats"
+    WRITE = "write"
+
+
+STAGES = list(Stage)
+
+
+@dataclass
+class ProcessReport:
+    scene_dir: Path
+    scene: Scene | None = None
+    ran: list[Stage] = field(default_factory=list)
+    skipped: list[Stage] = field(default_factory=list)
+    seconds: dict[str, float] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+
+def _fingerprint(raw_dir: Path, config: ProcessConfig) -> str:
+    """Hash of the settings and of the capture folder's file list (names, sizes, modification times)."""
+    digest = hashlib.sha256(json.dumps(config.as_dict(), sort_keys=True).encode())
+    for path in sorted(p for p in raw_dir.rglob("*") if p.is_file()):
+        stat = path.stat()
+        digest.update(f"{path.relative_to(raw_dir)}:{stat.st_size}:{stat.st_mtime_ns}".encode())
+    return digest.hexdigest()
+
+
+class _State:
+    def __init__(self, scene_dir: Path, fingerprint: str) -> None:
+        self.folder = scene_dir / STATE_DIR
+        self.file = self.folder / "state.json"
+        self.fingerprint = fingerprint
+        self.completed: list[str] = []
+        if self.file.is_file():
+            document = json.loads(self.file.read_text())
+            if document.get("fingerprint") == fingerprint:
+                self.completed = list(document.get("completed", []))
+
+    def snapshot(self, stage: Stage) -> Path:
+        return self.folder / f"{stage.value}.json"
+
+    def finish(self, stage: Stage, scene: Scene) -> None:
+        atomic_write_text(self.snapshot(stage), dump_scene(scene))
+        self.completed = [s for s in self.completed if STAGES.index(Stage(s)) < STAGES.index(stage)]
+        self.completed.append(stage.value)
+        atomic_write_text(self.file, json.dumps({"fingerprint": self.fingerprint, "completed": self.completed}))
+
+    def resume_point(self, from_stage: Stage | None) -> tuple[int, Scene | None]:
+        """Index of the first stage to run, and the scene the stage before it left."""
+        done = 0
+        while done < len(STAGES) and STAGES[done].value in self.completed:
+            done += 1
+        if from_stage is not None:
+            done = min(done, STAGES.index(from_stage))
+        if done == 0:
+            return 0, None
+        return done, load_scene(self.snapshot(STAGES[done - 1]))
+
+
+def _measured_stage(scene: Scene, config: ProcessConfig) -> Scene:
+    out = scene.model_copy(deep=True)
+    for trajectory in out.trajectories:
+        readings = [f.raw for f in trajectory.frames]
+        if any(r is None for r in readings):
+            missing = next(f.id for f in trajectory.frames if f.raw is None)
+            raise ValueError(f"frame {missing}: no device readings")
+        poses = measured_poses(
+            [r for r in readings if r is not None],
+            [f.id for f in trajectory.frames],
+            out.origin,
+            config.yaw_source,
+            config.default_horizontal_accuracy_m,
+            config.default_vertical_accuracy_m,
+        )
+        for frame, pose in zip(trajectory.frames, poses, strict=True):
+            frame.poses[PoseSource.MEASURED] = pose
+    return Scene.model_validate(out.model_dump())
+
+
+def _attach_log(scene_dir: Path) -> logging.Handler:
+    scene_dir.mkdir(parents=True, exist_ok=True)
+    handler = logging.FileHandler(scene_dir / LOG_FILE, encoding="utf-8")
+    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    return handler
+
+
+def process_capture(
+    raw_dir: Path,
+    scene_dir: Path,
+    config: ProcessConfig | None = None,
+    from_stage: Stage | None = None,
+    scene_name: str | None = None,
+    progress: Progress | None = None,
+    on_stage: Callable[[Stage], None] | None = None,
+) -> ProcessReport:
+    """Run (or resume) every stage; returns the final scene and what ran."""
+    config = config or ProcessConfig()
+    raw = read_raw_capture(raw_dir, config.calibration_files)
+    handler = _attach_log(scene_dir)
+    try:
+        state = _State(scene_dir, _fingerprint(raw_dir, config))
+        first, scene = state.resume_point(from_stage)
+        report = ProcessReport(scene_dir=scene_dir, skipped=STAGES[:first])
+        for stage in STAGES[first:]:
+            if on_stage:
+                on_stage(stage)
+            log.info("stage %s: start", stage.value)
+            start = time.perf_counter()
+            scene = _run_stage(stage, scene, raw, scene_dir, scene_name or raw_dir.name, config, report, progress)
+            report.seconds[stage.value] = time.perf_counter() - start
+            state.finish(stage, scene)
+            report.ran.append(stage)
+            log.info("stage %s: done in %.1f s", stage.value, report.seconds[stage.value])
+        report.scene = scene
+        for warning in report.warnings:
+            log.warning(warning)
+        return report
+    except Exception as error:
+        log.error("failed: %s", error)
+        raise
+    finally:
+        log.removeHandler(handler)
+        handler.close()
+
+
+def _run_stage(
+    stage: Stage,
+    scene: Scene | None,
+    raw: RawCapture,
+    scene_dir: Path,
+    scene_name: str,
+    config: ProcessConfig,
+    report: ProcessReport,
+    progress: Progress | None,
+) -> Scene:
+    if stage is Stage.FRAMES:
+        scene, warnings = run_frames_stage(raw, scene_dir, scene_name, config, progress)
+        report.warnings.extend(warnings)
+        return scene
+    assert scene is not None
+    if stage is Stage.MEASURED:
+        return _measured_stage(scene, config)
+    if stage is Stage.SFM:
+        scene, timings = run_sfm_stage(scene, scene_dir, config)
+        report.seconds.update(
+            {"sfm.features": timings.features_s, "sfm.matching": timings.matching_s, "sfm.mapping": timings.mapping_s}
+        )
+        return scene
+    if stage is Stage.STATS:
+        return run_stats_stage(scene)
+    provenance: dict[str, Any] = dict(scene.provenance)
+    provenance.update({"package": f"pivot-testbed {__version__}", "process": config.as_dict(), "raw": str(raw.root)})
+    final = scene.model_copy(update={"provenance": provenance})
+    save_scene(final, scene_dir)
+    return final
