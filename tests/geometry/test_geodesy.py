@@ -96,3 +96,24 @@ def test_rejects_bad_shapes() -> None:
         enu_from_geodetic(float("nan"), 0.0, 0.0, ORIGIN)
     with pytest.raises(ValueError, match="non-finite"):
         geodetic_from_enu(np.array([0.0, np.inf, 0.0]), ORIGIN)
+
+
+def test_reexpress_poses_between_origins_is_exact() -> None:
+    from pivot_testbed.geometry.frames import look_at
+    from pivot_testbed.geometry.geodesy import enu_rotation, reexpress_poses
+
+    a = GeodeticOrigin(latitude_deg=46.5, longitude_deg=6.5, height_m=400.0)
+    b = GeodeticOrigin(latitude_deg=46.5008, longitude_deg=6.5011, height_m=431.0)
+    poses = np.array([look_at([10.0, 20.0, 30.0], [0.0, 0.0, 0.0]), look_at([-15.0, 5.0, 12.0], [3.0, 1.0, 0.0])])
+    moved = reexpress_poses(poses, a, b)
+    # the same physical points, whichever frame they are expressed in
+    for pose, pose_b in zip(poses, moved, strict=True):
+        lat, lon, h = geodetic_from_enu(pose[:3, 3], a)
+        np.testing.assert_allclose(enu_from_geodetic(lat, lon, h, b)[0], pose_b[:3, 3], atol=1e-9)
+    # a baseline between two cameras keeps its length and turns with the frames
+    baseline_a = poses[1, :3, 3] - poses[0, :3, 3]
+    baseline_b = moved[1, :3, 3] - moved[0, :3, 3]
+    np.testing.assert_allclose(enu_rotation(a, b) @ baseline_a, baseline_b, atol=1e-7)
+    np.testing.assert_allclose(reexpress_poses(moved, b, a), poses, atol=1e-8)
+    rotation = enu_rotation(a, b)
+    np.testing.assert_allclose(rotation.T @ rotation, np.eye(3), atol=1e-12)

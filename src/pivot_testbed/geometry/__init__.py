@@ -6,6 +6,15 @@ says `_deg`.
 """
 
 from pivot_testbed.geometry.alignment import DEGENERATE_RTOL, Similarity, umeyama
+from pivot_testbed.geometry.camera import (
+    UNDISTORT_TOLERANCE,
+    distort_normalized,
+    pixel_rays,
+    project,
+    scaled_intrinsics,
+    undistort_normalized,
+    unproject,
+)
 from pivot_testbed.geometry.dji import (
     FRD_FROM_CAM,
     dji_angles_from_rotation,
@@ -24,7 +33,7 @@ from pivot_testbed.geometry.frames import (
     opencv_from_opengl_pose,
     opengl_from_opencv_pose,
 )
-from pivot_testbed.geometry.geodesy import enu_from_geodetic, geodetic_from_enu
+from pivot_testbed.geometry.geodesy import enu_from_geodetic, enu_rotation, geodetic_from_enu, reexpress_poses
 from pivot_testbed.geometry.rotations import geodesic_angle_deg, geodesic_angle_rad, wrap_deg
 
 __all__ = [
@@ -32,13 +41,16 @@ __all__ = [
     "ENU_FROM_NED",
     "FRD_FROM_CAM",
     "OPENGL_FROM_OPENCV_CAM",
+    "UNDISTORT_TOLERANCE",
     "PoseErrorArrays",
     "Similarity",
     "Summary",
+    "distort_normalized",
     "dji_angles_from_rotation",
     "enu_from_cam_rotation",
     "enu_from_geodetic",
     "enu_from_ned_pose",
+    "enu_rotation",
     "geodesic_angle_deg",
     "geodesic_angle_rad",
     "geodetic_from_enu",
@@ -49,8 +61,14 @@ __all__ = [
     "ned_from_enu_pose",
     "opencv_from_opengl_pose",
     "opengl_from_opencv_pose",
+    "pixel_rays",
     "pose_errors",
+    "project",
+    "reexpress_poses",
+    "scaled_intrinsics",
     "summarize",
     "umeyama",
+    "undistort_normalized",
+    "unproject",
     "wrap_deg",
 ]

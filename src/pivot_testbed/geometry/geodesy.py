@@ -85,3 +85,32 @@ def geodetic_from_enu(
         np.asarray(lon, dtype=np.float64),
         np.asarray(height, dtype=np.float64),
     )
+
+
+def enu_rotation(from_origin: GeodeticOrigin, to_origin: GeodeticOrigin) -> FloatArray:
+    """Rotation (3, 3) taking vectors of the ENU frame at `from_origin` to the ENU frame at `to_origin`.
+
+    Both tangent frames are fixed to the earth, so R = R_to^T R_from with R_x the ECEF-from-ENU
+    rotation at each origin (exact; about 1.6e-5 rad per 100 m between the origins).
+    """
+
+    def ecef_from_enu(origin: GeodeticOrigin) -> FloatArray:
+        lat, lon = np.radians(origin.latitude_deg), np.radians(origin.longitude_deg)
+        east = [-np.sin(lon), np.cos(lon), 0.0]
+        north = [-np.sin(lat) * np.cos(lon), -np.sin(lat) * np.sin(lon), np.cos(lat)]
+        up = [np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)]
+        return np.array([east, north, up], dtype=np.float64).T
+
+    return ecef_from_enu(to_origin).T @ ecef_from_enu(from_origin)
+
+
+def reexpress_poses(
+    world_from_cam: NDArray[np.floating[Any]], from_origin: GeodeticOrigin, to_origin: GeodeticOrigin
+) -> FloatArray:
+    """Camera-to-world poses (N, 4, 4) of the ENU world at `from_origin`, in the ENU world at `to_origin`."""
+    poses = np.asarray(world_from_cam, dtype=np.float64).reshape(-1, 4, 4)
+    latitude, longitude, height = geodetic_from_enu(poses[:, :3, 3], from_origin)
+    out = poses.copy()
+    out[:, :3, 3] = enu_from_geodetic(latitude, longitude, height, to_origin)
+    out[:, :3, :3] = enu_rotation(from_origin, to_origin) @ poses[:, :3, :3]
+    return out
