@@ -1,0 +1,35 @@
+"""`pivot view`: serve a scene in the interactive viewer until interrupted."""
+
+from __future__ import annotations
+
+import threading
+from typing import Annotated
+
+import typer
+
+from pivot_testbed.cli.scene_commands import SceneArg
+
+LOCALHOST = "127.0.0.1"
+
+
+def view(
+    scene_path: SceneArg,
+    port: Annotated[int, typer.Option(help="Port to serve on (0: any free port; a taken port moves up).")] = 8080,
+    host: Annotated[str, typer.Option(help="Interface to bind; 0.0.0.0 lets other machines connect.")] = LOCALHOST,
+    point_budget: Annotated[int, typer.Option(help="Most points drawn (a fixed random sample).", min=0)] = 1_000_000,
+    frustum_budget: Annotated[int, typer.Option(help="Most frames drawn with frustums.", min=0)] = 2_000,
+) -> None:
+    """Open a scene in the browser: points, measured / optimized (/ true) frustums, errors and statistics."""
+    from pivot_testbed.viewer import ViewerConfig, start_viewer
+
+    config = ViewerConfig(host=host, port=port, point_budget=point_budget, frustum_budget=frustum_budget)
+    viewer = start_viewer(scene_path, config)
+    if host != LOCALHOST:
+        typer.echo(f"warning: serving on {host}: anyone who can reach this machine can open the viewer", err=True)
+    typer.echo(f"pivot view: {viewer.data.scene.name!r} at {viewer.url} (Ctrl+C to stop)")
+    try:
+        threading.Event().wait()
+    except KeyboardInterrupt:
+        typer.echo("stopping")
+    finally:
+        viewer.stop()
