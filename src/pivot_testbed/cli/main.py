@@ -12,7 +12,14 @@ from typing import Any
 import typer
 
 from pivot_testbed import __version__
-from pivot_testbed.cli import calibrate, export_command, process_command, scene_commands, view_command
+from pivot_testbed.cli import (
+    calibrate,
+    export_command,
+    process_command,
+    scene_commands,
+    synth_command,
+    view_command,
+)
 from pivot_testbed.cli.errors import user_errors
 
 app = typer.Typer(
@@ -48,6 +55,7 @@ _register(app, "process", process_command.process)
 _register(app, "export", export_command.export)
 _register(app, "calibrate", calibrate.calibrate)
 _register(app, "demo", scene_commands.demo)
+_register(app, "synth", synth_command.synth)
 _register(app, "view", view_command.view)
 
 

@@ -13,6 +13,7 @@ from pivot_testbed.cli.scene_commands import info
 from pivot_testbed.process.config import ProcessConfig
 from pivot_testbed.process.pipeline import Stage, process_capture
 from pivot_testbed.scene.enums import YawSource
+from pivot_testbed.scene.io import load_scene, save_scene
 from pivot_testbed.sfm.matching import MatchingPlan
 
 console = Console(stderr=True)
@@ -50,6 +51,13 @@ def process(
     ] = None,
     utc_offset_hours: Annotated[float, typer.Option(help="The device clock's offset from UTC (hours).")] = 0.0,
     name: Annotated[str | None, typer.Option(help="Scene name (default: the raw folder's name).")] = None,
+    attach_ground_truth: Annotated[
+        bool,
+        typer.Option(
+            help="Synthetic captures: after processing, add the true poses and intrinsics of RAW/ground_truth.json "
+            "as the `true` sources (no stage ever reads it)."
+        ),
+    ] = False,
 ) -> None:
     """Turn a raw capture into a processed scene: frames, measured poses, SfM, statistics, scene.json."""
     config = ProcessConfig(
@@ -79,6 +87,12 @@ def process(
 
         report = process_capture(raw, scene, config, from_stage, name, on_image, on_stage)
         bar.update(stage_task, completed=len(Stage))
+    if attach_ground_truth:
+        from pivot_testbed.synth.ground_truth import read_ground_truth
+        from pivot_testbed.synth.truth_in_scene import attach_ground_truth as attach
+
+        save_scene(attach(load_scene(scene), read_ground_truth(raw)), scene)
+        console.print("attached the ground truth: `true` poses and intrinsics")
     for warning in report.warnings:
         console.print(f"[yellow]warning:[/] {warning}", highlight=False)
     if report.skipped:

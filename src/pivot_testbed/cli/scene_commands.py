@@ -26,9 +26,21 @@ def schema() -> None:
     typer.echo(json.dumps(scene_json_schema(), indent=2))
 
 
-def info(scene_path: SceneArg, as_json: JsonOpt = False) -> None:
+def info(
+    scene_path: SceneArg,
+    as_json: JsonOpt = False,
+    ground_truth: Annotated[
+        Path | None, typer.Option(help="A synthetic capture's ground_truth.json: adds pose accuracy against it.")
+    ] = None,
+) -> None:
     """Summarise a scene: trajectories, frames per trajectory, registration, the pose and intrinsics sources."""
-    summary = scene_summary(load_scene(scene_path))
+    scene = load_scene(scene_path)
+    summary = scene_summary(scene)
+    if ground_truth is not None:
+        from pivot_testbed.synth.ground_truth import read_ground_truth
+        from pivot_testbed.synth.truth_in_scene import accuracy
+
+        summary["accuracy"] = accuracy(scene, read_ground_truth(ground_truth))
     if as_json:
         typer.echo(json.dumps(summary, indent=2))
         return
@@ -63,6 +75,18 @@ def info(scene_path: SceneArg, as_json: JsonOpt = False) -> None:
             scene_table.add_column(label, justify="right")
         scene_table.add_row(*(_cell(key, stats.get(key)) for key in columns))
         console.print(scene_table)
+    if "accuracy" in summary:
+        accuracy_table = Table(title="pose accuracy against the ground truth (no alignment)", title_justify="left")
+        for column in ("poses", "frames", "t median (m)", "t RMSE (m)", "R median (deg)", "R RMSE (deg)"):
+            accuracy_table.add_column(column, justify="left" if column == "poses" else "right")
+        for source, values in summary["accuracy"].items():
+            accuracy_table.add_row(
+                source,
+                str(values["frames"]),
+                *(f"{values[k]:.3f}" for k in ("translation_median_m", "translation_rmse_m")),
+                *(f"{values[k]:.3f}" for k in ("rotation_median_deg", "rotation_rmse_deg")),
+            )
+        console.print(accuracy_table)
     console.print(
         f"registered {summary['registered']}/{summary['frames']} ({summary['registration_rate']:.1%}); "
         f"pose sources: {', '.join(summary['pose_sources'])}; origin "

@@ -34,12 +34,20 @@ class SfmImage:
 
 
 def colmap_camera(intrinsics: Intrinsics) -> pycolmap.Camera:
-    return pycolmap.Camera(
+    """A COLMAP camera initialised from known intrinsics.
+
+    `has_prior_focal_length` tells COLMAP the focal length is known, so geometric verification estimates
+    calibrated (essential-matrix) geometry on undistorted keypoints; without it COLMAP fits uncalibrated
+    fundamental matrices to the distorted keypoints, which fails on fisheye images.
+    """
+    camera = pycolmap.Camera(
         model=intrinsics.model.value,
         width=intrinsics.width,
         height=intrinsics.height,
         params=list(intrinsics.params),
     )
+    camera.has_prior_focal_length = True
+    return camera
 
 
 def build_database(

@@ -1,0 +1,85 @@
+"""`pivot synth`: write a synthetic DJI capture folder (photos, videos, SRT, flight logs) and its ground truth."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+from typing import Annotated, TypeVar
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from pivot_testbed.synth.capture import write_capture
+from pivot_testbed.synth.presets import PresetName, SynthConfig, default_workers, get_preset
+from pivot_testbed.synth.sensors import NoiseModel, noiseless
+
+console = Console(stderr=True)
+
+T = TypeVar("T")
+
+
+def _given(value: T | None, default: T) -> T:
+    return default if value is None else value
+
+
+def synth(
+    out: Annotated[Path, typer.Argument(help="Capture folder to write (it must not exist, or be empty).")],
+    preset: Annotated[PresetName, typer.Option(help="What to capture: tiny (tests), demo, full (v1 catalogue).")] = (
+        PresetName.DEMO
+    ),
+    seed: Annotated[int, typer.Option(help="Seed of the world, the flights and the noise.", min=0)] = 0,
+    overwrite: Annotated[bool, typer.Option(help="Replace OUT if it exists and is not empty.")] = False,
+    width: Annotated[int | None, typer.Option(help="Image width in pixels (even); heights keep each aspect.")] = None,
+    size_m: Annotated[float | None, typer.Option(help="Diameter of the world's scene, metres (20-200).")] = None,
+    fps: Annotated[float | None, typer.Option(help="Video frame rate, frames per second.")] = None,
+    gps_sigma_m: Annotated[
+        float | None, typer.Option(help="Horizontal GPS drift, standard deviation per axis, metres.")
+    ] = None,
+    gps_vertical_sigma_m: Annotated[
+        float | None, typer.Option(help="Vertical GPS drift, standard deviation, metres.")
+    ] = None,
+    yaw_sigma_deg: Annotated[
+        float | None, typer.Option(help="Compass yaw bias per flight, standard deviation, degrees.")
+    ] = None,
+    no_noise: Annotated[bool, typer.Option("--no-noise", help="Write the true values (no measurement noise).")] = False,
+    jpeg_quality: Annotated[int, typer.Option(help="JPEG quality of the photos (1-95).")] = 92,
+    workers: Annotated[int, typer.Option(help="Render processes.", min=1)] = default_workers(),
+) -> None:
+    """Simulate a DJI Mini 4 Pro capture of a procedural world: the drone's raw files, plus ground truth."""
+    base = get_preset(preset.value)
+    chosen = replace(
+        base,
+        width=_given(width, base.width),
+        size_m=_given(size_m, base.size_m),
+        video_fps=_given(fps, base.video_fps),
+    )
+    noise = noiseless() if no_noise else NoiseModel()
+    noise = replace(
+        noise,
+        gps_horizontal_sigma_m=_given(gps_sigma_m, noise.gps_horizontal_sigma_m),
+        gps_vertical_sigma_m=_given(gps_vertical_sigma_m, noise.gps_vertical_sigma_m),
+        yaw_bias_sigma_deg=_given(yaw_sigma_deg, noise.yaw_bias_sigma_deg),
+    )
+    config = SynthConfig(preset=chosen, seed=seed, noise=noise, jpeg_quality=jpeg_quality, workers=workers)
+
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+    )
+    with Progress(*columns, console=console, transient=True) as bar:
+        task = bar.add_task("planning", total=chosen.frame_count)
+
+        def progress(trajectory: str, done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total, description=f"rendering {trajectory}")
+
+        result = write_capture(config, out, overwrite=overwrite, progress=progress)
+    t = result.timings
+    console.print(
+        f"wrote {result.out_dir}: {len(result.trajectories)} trajectories, {result.frame_count} frames "
+        f"(preset {chosen.name}, seed {seed}) in {t.total_s:.1f} s "
+        f"(render {t.render_s:.1f} s, encode {t.encode_s:.1f} s, write {t.write_s:.1f} s)"
+    )

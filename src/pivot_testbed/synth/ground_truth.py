@@ -1,0 +1,299 @@
+"""`ground_truth.json` of a synthetic capture: what really happened, frame by frame, and how to read it.
+
+Layout (JSON object; metres, degrees, seconds, pixels; paths relative to the capture folder)::
+
+    schema_version        1
+    kind                  "pivot-synth-ground-truth"
+    generator             {package, version, preset, seed, size_m, width, video_fps, photo_interval_s,
+                           jpeg_quality, video_crf, render: {supersampling, ...}}
+    origin                {latitude_deg, longitude_deg, height_m}: WGS84 point of the ENU origin
+                          (the scene centre on the ground), ellipsoidal height
+    world_frame           "ENU"
+    pose_convention       how to read world_from_cam (4x4 camera-to-world, OpenCV camera axes)
+    world                 {seed, size_m, radius_m, centre_enu_m, bounds_enu_m: [min xyz, max xyz]}
+    clock                 {utc_offset_minutes, start_local}: SRT, EXIF and flight-log times are local
+                          (naive); MP4 creation_time is UTC = local - offset
+    altitudes             what the device's two altitudes mean (absolute = GPS ellipsoidal height with
+                          the GPS error; relative = barometric height above the take-off point)
+    noise_model           the NoiseModel fields (synth.sensors)
+    calibration_error_model  the CalibrationErrorModel fields
+    cameras               {<v1 calibration file name>: {true: Intrinsics, calibrated: Intrinsics}}
+                          (Intrinsics as scene.model.Intrinsics dumps it: model, width, height, params
+                          in COLMAP order and pixel convention, source, rms_px)
+    trajectories          list, in capture order, of:
+      name, metadata      the v1 metadata entry (as in trajectories_metadata.json)
+      camera              key into `cameras`
+      take_off_enu_m      the take-off point (zero of the relative altitude)
+      biases              the flight's constant errors (FlightBiases: yaw_bias_deg, gimbal_pitch_bias_deg,
+                          gimbal_roll_bias_deg, body_yaw_offset_deg, baro_offset_m)
+      video               null for photos; else {file (MP4), srt, flight_log, fps, frame_count,
+                          start_local (first frame), log_start_local, log_rows}
+      frames              list, in capture order, of:
+        index             0-based position in the trajectory
+        file              the photo (JPG) or the video (MP4) the frame is in
+        frame_index       video frame number (0-based, decode order = presentation order); null for photos
+        time_s            seconds from the video's first frame (= the frame's pts time); null for photos
+        timestamp_local   ISO time of the frame / photo, local clock
+        world_from_cam    4x4 true pose
+        gimbal_yaw_deg, gimbal_pitch_deg, gimbal_roll_deg   the true camera attitude (DJI angles)
+        measured          what the device reported for this frame (before the files' rounding):
+                          latitude_deg, longitude_deg, absolute_altitude_m, relative_altitude_m,
+                          gimbal_/flight_ yaw/pitch/roll_deg, and position_error_enu_m = the GPS error
+                          added to the true camera centre. For video frames position and altitudes are
+                          the SRT cue's, the attitudes the flight log's rows interpolated at the frame's
+                          time (the SRT carries none).
+
+A frame is found by its `file` (photos) or its `file` and `frame_index` (videos): see `GroundTruth.frame`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pivot_testbed import __version__
+from pivot_testbed.scene.model import GeodeticOrigin, Intrinsics
+from pivot_testbed.synth.sensors import NoiseModel
+from pivot_testbed.synth.trajectories import v1_metadata_entry
+
+if TYPE_CHECKING:
+    from pivot_testbed.synth.capture import CapturePlan, FlightPlan
+
+FloatArray = NDArray[np.float64]
+
+GROUND_TRUTH_NAME = "ground_truth.json"
+KIND = "pivot-synth-ground-truth"
+SCHEMA_VERSION = 1
+POSE_CONVENTION = (
+    "world_from_cam: 4x4 camera-to-world transform; world = local East-North-Up metres about `origin`; "
+    "camera axes OpenCV (x right, y down, z forward)"
+)
+ALTITUDES = {
+    "absolute": "ellipsoidal height (m above WGS84) as the GPS reports it, with the GPS error; the device has no geoid",
+    "relative": "barometric height above the take-off point (m), with the flight's baro offset and jitter",
+}
+
+
+def _frame_document(flight: FlightPlan, index: int) -> dict[str, Any]:
+    shots = flight.trajectory.shots
+    video = flight.video
+    return {
+        "index": index,
+        "file": video.file if video else flight.photo_files[index],
+        "frame_index": index if video else None,
+        "time_s": float(flight.trajectory.shot_times_s[index]) if video else None,
+        "timestamp_local": flight.shot_time_local(index).isoformat(timespec="microseconds"),
+        "world_from_cam": shots.world_from_cam[index].tolist(),
+        "gimbal_yaw_deg": float(shots.yaw_deg[index]),
+        "gimbal_pitch_deg": float(shots.pitch_deg[index]),
+        "gimbal_roll_deg": 0.0,
+        "measured": flight.shot_readings.row(index),
+    }
+
+
+def _trajectory_document(flight: FlightPlan) -> dict[str, Any]:
+    video = flight.video
+    return {
+        "name": flight.trajectory.name,
+        "metadata": v1_metadata_entry(flight.trajectory.metadata),
+        "camera": flight.camera_key,
+        "take_off_enu_m": flight.take_off_enu_m.tolist(),
+        "biases": flight.biases.as_dict(),
+        "video": None
+        if video is None
+        else {
+            "file": video.file,
+            "srt": video.srt,
+            "flight_log": video.flight_log,
+            "fps": video.fps,
+            "frame_count": len(flight.trajectory.shot_times_s),
+            "start_local": flight.first_shot_local.isoformat(timespec="microseconds"),
+            "log_start_local": flight.log_time_local(0).isoformat(timespec="microseconds"),
+            "log_rows": len(video.log_times_s),
+        },
+        "frames": [_frame_document(flight, i) for i in range(len(flight.trajectory.shot_times_s))],
+    }
+
+
+def ground_truth_document(plan: CapturePlan) -> dict[str, Any]:
+    """The ground-truth JSON object of a planned capture (see the module docstring for the layout)."""
+    config, world = plan.config, plan.world
+    preset = config.preset
+    return {
+        "schema_version": SCHEMA_VERSION,
+        "kind": KIND,
+        "generator": {
+            "package": "pivot-testbed",
+            "version": __version__,
+            "preset": preset.name,
+            "seed": config.seed,
+            "size_m": preset.size_m,
+            "width": preset.width,
+            "video_fps": preset.video_fps,
+            "photo_interval_s": preset.photo_interval_s,
+            "jpeg_quality": config.jpeg_quality,
+            "video_crf": config.video_crf,
+            "render": {
+                "supersampling": config.render.supersampling,
+                "exposure_gain": config.render.exposure_gain,
+                "noise_std_dn": config.render.noise_std_dn,
+            },
+        },
+        "origin": config.origin.model_dump(mode="json"),
+        "world_frame": "ENU",
+        "pose_convention": POSE_CONVENTION,
+        "world": {
+            "seed": world.seed,
+            "size_m": world.size_m,
+            "radius_m": world.radius_m,
+            "centre_enu_m": world.centre.tolist(),
+            "bounds_enu_m": world.bounds.tolist(),
+        },
+        "clock": {
+            "utc_offset_minutes": config.utc_offset_minutes,
+            "start_local": config.start_time.isoformat(timespec="microseconds"),
+        },
+        "altitudes": ALTITUDES,
+        "noise_model": config.noise.as_dict(),
+        "calibration_error_model": config.calibration_error.as_dict(),
+        "cameras": {
+            key: {"true": group.true.model_dump(mode="json"), "calibrated": group.calibrated.model_dump(mode="json")}
+            for key, group in plan.cameras.items()
+        },
+        "trajectories": [_trajectory_document(flight) for flight in plan.flights],
+    }
+
+
+# --- reading -------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class GroundTruthFrame:
+    """One frame's truth: where it is (`file`, `frame_index`, `time_s`), its true pose and the readings."""
+
+    trajectory: str
+    index: int
+    file: str
+    frame_index: int | None
+    time_s: float | None
+    timestamp_local: datetime
+    world_from_cam: FloatArray
+    """(4, 4) true camera-to-world pose, ENU metres, OpenCV camera axes."""
+    gimbal_yaw_deg: float
+    gimbal_pitch_deg: float
+    gimbal_roll_deg: float
+    """The true camera attitude (DJI angles) that `world_from_cam` was built from."""
+    measured: Mapping[str, Any]
+    """The device readings (see the module docstring)."""
+
+    @property
+    def position_enu_m(self) -> FloatArray:
+        return self.world_from_cam[:3, 3]
+
+
+@dataclass(frozen=True, eq=False)
+class GroundTruthTrajectory:
+    name: str
+    metadata: Mapping[str, Any]
+    """The v1 metadata entry."""
+    camera: str
+    true_intrinsics: Intrinsics
+    calibrated_intrinsics: Intrinsics
+    take_off_enu_m: FloatArray
+    biases: Mapping[str, float]
+    video: Mapping[str, Any] | None
+    frames: tuple[GroundTruthFrame, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class GroundTruth:
+    """A parsed `ground_truth.json`."""
+
+    origin: GeodeticOrigin
+    seed: int
+    preset: str
+    noise: NoiseModel
+    trajectories: tuple[GroundTruthTrajectory, ...]
+    document: Mapping[str, Any] = field(repr=False)
+    """The whole JSON object, for fields this reader does not type."""
+
+    def trajectory(self, name: str) -> GroundTruthTrajectory:
+        for trajectory in self.trajectories:
+            if trajectory.name == name:
+                return trajectory
+        raise KeyError(f"no trajectory {name!r} in the ground truth; it has {[t.name for t in self.trajectories]}")
+
+    def frame(self, file: str, frame_index: int | None = None) -> GroundTruthFrame:
+        """The frame in `file` (a path relative to the capture folder); videos also need `frame_index`."""
+        for trajectory in self.trajectories:
+            for frame in trajectory.frames:
+                if frame.file == file and frame.frame_index == frame_index:
+                    return frame
+        raise KeyError(f"no ground-truth frame for file {file!r}, frame_index {frame_index}")
+
+    @property
+    def frames(self) -> tuple[GroundTruthFrame, ...]:
+        return tuple(frame for trajectory in self.trajectories for frame in trajectory.frames)
+
+
+def _read_frame(trajectory: str, data: Mapping[str, Any]) -> GroundTruthFrame:
+    return GroundTruthFrame(
+        trajectory=trajectory,
+        index=int(data["index"]),
+        file=str(data["file"]),
+        frame_index=None if data["frame_index"] is None else int(data["frame_index"]),
+        time_s=None if data["time_s"] is None else float(data["time_s"]),
+        timestamp_local=datetime.fromisoformat(data["timestamp_local"]),
+        world_from_cam=np.asarray(data["world_from_cam"], dtype=np.float64),
+        gimbal_yaw_deg=float(data["gimbal_yaw_deg"]),
+        gimbal_pitch_deg=float(data["gimbal_pitch_deg"]),
+        gimbal_roll_deg=float(data["gimbal_roll_deg"]),
+        measured=data["measured"],
+    )
+
+
+def read_ground_truth(path: str | os.PathLike[str]) -> GroundTruth:
+    """Read a capture's `ground_truth.json` (the file, or the capture folder holding it).
+
+    Raises:
+        ValueError: not a PIVOT synthetic ground truth, or an unsupported schema version.
+    """
+    source = Path(path)
+    if source.is_dir():
+        source = source / GROUND_TRUTH_NAME
+    document = json.loads(source.read_text(encoding="utf-8"))
+    if not isinstance(document, dict) or document.get("kind") != KIND:
+        raise ValueError(f"{source}: not a PIVOT synthetic ground truth (kind {KIND!r} expected)")
+    if document.get("schema_version") != SCHEMA_VERSION:
+        raise ValueError(f"{source}: schema_version {document.get('schema_version')!r}, expected {SCHEMA_VERSION}")
+    cameras = document["cameras"]
+    trajectories = tuple(
+        GroundTruthTrajectory(
+            name=t["name"],
+            metadata=t["metadata"],
+            camera=t["camera"],
+            true_intrinsics=Intrinsics.model_validate(cameras[t["camera"]]["true"]),
+            calibrated_intrinsics=Intrinsics.model_validate(cameras[t["camera"]]["calibrated"]),
+            take_off_enu_m=np.asarray(t["take_off_enu_m"], dtype=np.float64),
+            biases=t["biases"],
+            video=t["video"],
+            frames=tuple(_read_frame(t["name"], f) for f in t["frames"]),
+        )
+        for t in document["trajectories"]
+    )
+    return GroundTruth(
+        origin=GeodeticOrigin.model_validate(document["origin"]),
+        seed=int(document["generator"]["seed"]),
+        preset=str(document["generator"]["preset"]),
+        noise=NoiseModel(**document["noise_model"]),
+        trajectories=trajectories,
+        document=document,
+    )
