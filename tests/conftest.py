@@ -5,8 +5,13 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pytest
+
+if TYPE_CHECKING:
+    from pivot_testbed.synth.capture import CaptureResult
+    from pivot_testbed.synth.ground_truth import GroundTruth
 
 _CACHE_ROOT = Path(tempfile.mkdtemp(prefix="pivot-test-cache-"))
 for _var, _sub in (("XDG_CACHE_HOME", "xdg"), ("TORCH_HOME", "torch"), ("MPLCONFIGDIR", "mpl")):
@@ -23,3 +28,39 @@ def fixtures_dir() -> Path:
     if not FIXTURES.is_dir():
         pytest.fail(f"shared fixtures not found at {FIXTURES}")
     return FIXTURES
+
+
+@pytest.fixture(scope="session")
+def tiny_capture(tmp_path_factory: pytest.TempPathFactory) -> CaptureResult:
+    """The `tiny` synthetic capture (preset tiny, seed 0), written once per session."""
+    from pivot_testbed.synth.capture import write_capture
+    from pivot_testbed.synth.presets import SynthConfig, get_preset
+
+    out = tmp_path_factory.mktemp("synth") / "tiny"
+    return write_capture(SynthConfig(get_preset("tiny"), seed=0), out)
+
+
+@pytest.fixture(scope="session")
+def tiny_dir(tiny_capture: CaptureResult) -> Path:
+    return tiny_capture.out_dir
+
+
+@pytest.fixture(scope="session")
+def tiny_truth(tiny_dir: Path) -> GroundTruth:
+    from pivot_testbed.synth.ground_truth import read_ground_truth
+
+    return read_ground_truth(tiny_dir)
+
+
+@pytest.fixture(scope="session")
+def tiny_scene(tiny_dir: Path, tiny_truth: GroundTruth, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The tiny capture processed (default settings) with its ground truth attached; read-only for tests."""
+    from pivot_testbed.process.pipeline import process_capture
+    from pivot_testbed.scene.io import save_scene
+    from pivot_testbed.synth.truth_in_scene import attach_ground_truth
+
+    scene_dir = tmp_path_factory.mktemp("scenes") / "tiny"
+    report = process_capture(tiny_dir, scene_dir)
+    assert report.scene is not None
+    save_scene(attach_ground_truth(report.scene, tiny_truth), scene_dir)
+    return scene_dir

@@ -1,0 +1,42 @@
+"""`pivot process` on the tiny synthetic capture: videos sampled, every frame registered, accuracy vs truth."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from pivot_testbed.cli.main import app
+from pivot_testbed.scene.enums import CaptureMode, IntrinsicsSource, PoseSource
+from pivot_testbed.scene.io import load_scene
+from pivot_testbed.synth.ground_truth import GroundTruth
+
+
+@pytest.mark.slow
+def test_tiny_capture_processes_and_registers(tiny_scene: Path, tiny_dir: Path, tiny_truth: GroundTruth) -> None:
+    scene = load_scene(tiny_scene)
+    assert [t.name for t in scene.trajectories] == [t.name for t in tiny_truth.trajectories]
+    assert sum(len(t.frames) for t in scene.trajectories) == len(tiny_truth.frames)  # every video frame moved enough
+    assert scene.stats is not None and scene.stats.registration_rate >= 0.95
+    for trajectory in scene.trajectories:
+        assert {IntrinsicsSource.CALIBRATED, IntrinsicsSource.OPTIMIZED, IntrinsicsSource.TRUE} <= set(
+            trajectory.intrinsics
+        )
+        frame = trajectory.frames[1]
+        assert {PoseSource.MEASURED, PoseSource.TRUE} <= set(frame.poses)
+        if trajectory.metadata.capture_mode is CaptureMode.VIDEO_FRAMES:
+            assert frame.image.endswith(".png") and frame.source_time_s is not None
+            assert frame.source_file is not None and frame.source_file.endswith(".MP4")
+
+    result = CliRunner().invoke(app, ["info", str(tiny_scene), "--json", "--ground-truth", str(tiny_dir)])
+    assert result.exit_code == 0, result.output
+    accuracy = json.loads(result.stdout)["accuracy"]
+    measured, optimized = accuracy["measured"], accuracy["optimized"]
+    # GPS noise of the model (1.5 m horizontal, 2.5 m vertical) shows in the measured poses...
+    assert 1.0 < measured["translation_median_m"] < 6.0
+    # ...and the reconstruction's shape is far better than the GPS; its placement follows the priors
+    assert optimized["after_sim3"]["translation_median_m"] < 0.2
+    assert optimized["after_sim3"]["rotation_median_deg"] < 0.5
+    assert optimized["translation_median_m"] < measured["translation_median_m"]
