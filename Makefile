@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.pivot-installed
 DEMO_OUT ?= demo_out
 
-.PHONY: venv test lint typecheck pytest demo clean
+.PHONY: venv test lint typecheck pytest demo clean nerfstudio-env
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -29,6 +29,24 @@ test: lint typecheck pytest
 
 demo: venv
 	$(BIN)/pivot demo $(DEMO_OUT)
+
+# Nerfstudio 1.1.5 (nerfacto, splatfacto) in its own environment: it pins numpy 1.26 and viser 0.2.7, which
+# cannot sit beside the core's. Never install nerfstudio or torchvision into $(VENV). See docs/nerfstudio.md.
+NS_VENV ?= .venv-nerfstudio
+NS_BIN := $(NS_VENV)/bin
+NS_STAMP := $(NS_VENV)/.pivot-nerfstudio-installed
+
+$(NS_STAMP): constraints-nerfstudio.txt plugins/pivot_nerfstudio/pyproject.toml
+	test -x $(NS_BIN)/python || $(PYTHON) -m venv $(NS_VENV)
+	echo '*' > $(NS_VENV)/.gitignore
+	$(NS_BIN)/python -m pip install -q -c constraints-nerfstudio.txt torch==2.13.0 torchvision nerfstudio==1.1.5 \
+		-e plugins/pivot_nerfstudio
+	# Import-time fixes (torchvision's CUDA build beside the CPU torch; AlexNet offline): pivot_nerfstudio/shims.py
+	$(NS_BIN)/python -m pivot_nerfstudio.shims
+	$(NS_BIN)/python -c 'import nerfstudio.plugins.registry_dataparser as r; assert "pivot-data" in r.discover_dataparsers()[0]'
+	touch $(NS_STAMP)
+
+nerfstudio-env: $(NS_STAMP)
 
 clean:
 	rm -rf $(DEMO_OUT) .pytest_cache .mypy_cache .ruff_cache
