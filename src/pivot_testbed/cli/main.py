@@ -13,7 +13,9 @@ import typer
 
 from pivot_testbed import __version__
 from pivot_testbed.cli import (
+    bench_command,
     calibrate,
+    demo_command,
     export_command,
     process_command,
     scene_commands,
@@ -54,9 +56,10 @@ _register(app, "distance", scene_commands.distance)
 _register(app, "process", process_command.process)
 _register(app, "export", export_command.export)
 _register(app, "calibrate", calibrate.calibrate)
-_register(app, "demo", scene_commands.demo)
+_register(app, "demo", demo_command.demo)
 _register(app, "synth", synth_command.synth)
 _register(app, "view", view_command.view)
+app.add_typer(bench_command.bench_app, name="bench")
 
 
 def main() -> None:

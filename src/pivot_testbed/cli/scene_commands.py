@@ -1,4 +1,4 @@
-"""`pivot schema`, `pivot info`, `pivot distance`, `pivot demo`: looking at scenes."""
+"""`pivot schema`, `pivot info`, `pivot distance`: looking at scenes."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from rich.table import Table
 
 from pivot_testbed.distance import SceneDistances, Variant, scene_distances
 from pivot_testbed.scene.enums import PoseSource
-from pivot_testbed.scene.io import load_scene, save_scene, scene_json_schema
+from pivot_testbed.scene.io import load_scene, scene_json_schema
 from pivot_testbed.scene.summary import scene_summary
 
 console = Console()
@@ -150,17 +150,3 @@ def distance(
         console.print(table)
     for name, reason in result.skipped.items():
         console.print(f"[yellow]skipped[/] {name}: {reason}")
-
-
-def demo(
-    out: Annotated[Path, typer.Argument(help="Folder for the demo's outputs.")] = Path("demo_out"),
-) -> None:
-    """Run the main job on the embedded default scene and print where its outputs are."""
-    from pivot_testbed.scene.example import example_scene
-
-    scene = example_scene()
-    folder = out / "scene"
-    save_scene(scene, folder)
-    console.print(f"wrote {folder / 'scene.json'}")
-    info(folder)
-    distance(folder, variant=[Variant.TR])

@@ -100,9 +100,9 @@ class ResolvedRoles:
         }
 
 
-def _checked_names(scene: Scene, names: Sequence[str], option: str) -> tuple[str, ...]:
+def _checked_names(scene: Scene, names: Sequence[str], option: str, allow_empty: bool = False) -> tuple[str, ...]:
     unique = tuple(dict.fromkeys(names))
-    if not unique:
+    if not unique and not allow_empty:
         raise ValueError(f"{option}: the list of trajectories is empty")
     unknown = [name for name in unique if name not in scene.trajectory_names]
     if unknown:
@@ -118,7 +118,8 @@ def resolve_roles(scene: Scene, roles: Roles) -> ResolvedRoles:
     if not scene.trajectories:
         raise ValueError(f"scene {scene.name!r} has no trajectories")
     given_train = None if roles.train is None else set(_checked_names(scene, roles.train, "train"))
-    given_eval = None if roles.eval is None else set(_checked_names(scene, roles.eval, "eval"))
+    # an explicit empty evaluation list means: no unseen trajectory, the held-out frames only
+    given_eval = None if roles.eval is None else set(_checked_names(scene, roles.eval, "eval", allow_empty=True))
     if given_train is not None and given_eval is not None:
         overlap = [name for name in scene.trajectory_names if name in given_train & given_eval]
         if overlap:

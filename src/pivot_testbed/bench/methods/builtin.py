@@ -1,0 +1,173 @@
+"""The built-in reconstruction method: fixed-pose COLMAP triangulation + plane-sweep stereo, splatted.
+
+Why it exists: `make demo` and the tests must run every benchmark on two CPU cores in minutes, with a
+method that reconstructs for real and therefore reacts to the conditions the way NeRF / 3DGS do. It
+trusts the export completely, like those methods: poses and intrinsics are held exactly as the condition
+gave them (no bundle adjustment), so measured poses or miscalibrated intrinsics give fewer and misplaced
+points and worse renders, and views far from the training poses see surfaces nothing was reconstructed
+for.
+
+train: SIFT + matching + triangulation at the fixed poses (`sparse`), plane-sweep depth maps of every
+training image at the fixed poses, filtered for multi-view agreement and fused (`dense`), then one disc
+radius per point from the local point spacing; kept as `points.npz` / `points.ply` (`cloud`) with a
+`train.json` summary. render: z-buffered discs + push-pull hole filling (`splat`), one PNG per camera.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field, fields
+from io import BytesIO
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from PIL import Image
+
+from pivot_testbed.bench.methods.cloud import PointStage, TrainedCloud, load_cloud, save_cloud
+from pivot_testbed.bench.methods.dense import DenseOptions, dense_points
+from pivot_testbed.bench.methods.protocol import EvalCamera
+from pivot_testbed.bench.methods.sparse import SparseOptions, SparsePoints, triangulate_fixed
+from pivot_testbed.bench.methods.splat import SplatCloud, SplatOptions, local_spacing, render_splats
+from pivot_testbed.bench.methods.training_views import TrainingView, read_model, read_training_views
+from pivot_testbed.export.condition import ExportFormat
+from pivot_testbed.export.layout import IMAGES
+from pivot_testbed.fsutil import atomic_write_bytes, atomic_write_text
+
+TRAIN_SUMMARY = "train.json"
+IMPLEMENTATION_VERSION = 1
+"""Bump when a change alters results, so earlier runs are not mistaken for current ones."""
+
+
+@dataclass(frozen=True)
+class BuiltinSettings:
+    """Everything that shapes the built-in method's results (recorded with every run)."""
+
+    sparse: SparseOptions = field(default_factory=SparseOptions)
+    dense: DenseOptions | None = field(default_factory=DenseOptions)
+    """Plane-sweep densification; None renders the sparse COLMAP points alone."""
+    splat: SplatOptions = field(default_factory=SplatOptions)
+    spacing_neighbours: int = 8
+    """Neighbours whose median distance is a point's local spacing."""
+    radius_scale: float = 1.0
+    """Disc radius = this x the local spacing (1: discs reach their neighbours, so surfaces close)."""
+    radius_cap: float = 1.5
+    """... but at most this x the cloud's median spacing, so an isolated (often wrong) point stays small."""
+
+    def __post_init__(self) -> None:
+        if self.spacing_neighbours < 1 or self.radius_scale <= 0 or self.radius_cap <= 0:
+            raise ValueError("builtin settings: spacing_neighbours >= 1, radius_scale and radius_cap positive")
+
+
+def _options(kind: type[Any], value: Any, name: str) -> Any:
+    """An options dataclass from itself or a dict of its fields; ValueError naming unknown fields."""
+    if isinstance(value, kind):
+        return value
+    if not isinstance(value, dict):
+        raise ValueError(f"builtin option {name!r}: expected a {kind.__name__} or a dict of its fields")
+    known = {f.name for f in fields(kind)}
+    unknown = sorted(set(value) - known)
+    if unknown:
+        raise ValueError(f"builtin option {name!r}: unknown fields {unknown}; known: {sorted(known)}")
+    return kind(**value)
+
+
+def _radii(xyz: NDArray[np.float64], settings: BuiltinSettings) -> NDArray[np.float64]:
+    spacing = local_spacing(xyz, settings.spacing_neighbours)
+    if len(spacing) == 0:
+        return spacing
+    return settings.radius_scale * np.minimum(spacing, settings.radius_cap * float(np.median(spacing)))
+
+
+def _mean_colour(views: Sequence[TrainingView]) -> NDArray[np.float32]:
+    if not views:
+        return np.full(3, 0.5, np.float32)
+    means = [view.image.reshape(-1, 3).mean(axis=0) for view in views]
+    return (np.mean(means, axis=0) / 255.0).astype(np.float32)
+
+
+def _combine(
+    sparse: SparsePoints, dense_xyz: NDArray[np.float64], dense_rgb: NDArray[np.uint8], support: NDArray[np.int64]
+) -> tuple[NDArray[np.float64], NDArray[np.uint8], NDArray[np.uint8], NDArray[np.float64], NDArray[np.int64]]:
+    xyz = np.concatenate([sparse.xyz, dense_xyz])
+    rgb = np.concatenate([sparse.rgb, dense_rgb])
+    stage = np.concatenate(
+        [np.full(len(sparse.xyz), PointStage.SPARSE, np.uint8), np.full(len(dense_xyz), PointStage.DENSE, np.uint8)]
+    )
+    error = np.concatenate([sparse.error_px, np.full(len(dense_xyz), np.nan)])
+    track = np.concatenate([sparse.track_length, support])
+    return xyz, rgb, stage, error, track
+
+
+class BuiltinMethod:
+    """Fixed-pose triangulation + plane-sweep stereo + point splatting (see the module docstring)."""
+
+    name = "builtin"
+    export_format = ExportFormat.COLMAP
+
+    def __init__(self, settings: BuiltinSettings | None = None) -> None:
+        self.config = settings or BuiltinSettings()
+
+    @classmethod
+    def from_options(cls, **options: Any) -> BuiltinMethod:
+        """Build from keyword options: `sparse`, `dense` (None to switch it off) and `splat` as dicts of their
+        fields, and the other `BuiltinSettings` fields as values. ValueError for an unknown option."""
+        known = {f.name for f in fields(BuiltinSettings)}
+        unknown = sorted(set(options) - known)
+        if unknown:
+            raise ValueError(f"unknown builtin options {unknown}; known: {sorted(known)}")
+        values = dict(options)
+        if "sparse" in values:
+            values["sparse"] = _options(SparseOptions, values["sparse"], "sparse")
+        if values.get("dense") is not None:
+            values["dense"] = _options(DenseOptions, values["dense"], "dense")
+        if "splat" in values:
+            values["splat"] = _options(SplatOptions, values["splat"], "splat")
+        return cls(BuiltinSettings(**values))
+
+    def settings(self) -> dict[str, Any]:
+        return {"implementation_version": IMPLEMENTATION_VERSION, **asdict(self.config)}
+
+    def train(self, export_dir: Path, work_dir: Path, seed: int) -> None:
+        """Reconstruct the coloured points of the export's training images into `work_dir`."""
+        export_dir, work_dir = Path(export_dir), Path(work_dir)
+        work_dir.mkdir(parents=True, exist_ok=True)
+        start = time.perf_counter()
+        model = read_model(export_dir)
+        views = read_training_views(export_dir, model)
+        sparse = triangulate_fixed(model, export_dir / IMAGES, work_dir, self.config.sparse, seed)
+        summary: dict[str, Any] = {"seed": seed, "training_images": len(views), "sparse": sparse.summary}
+        dense_xyz, dense_rgb, support = np.zeros((0, 3)), np.zeros((0, 3), np.uint8), np.zeros(0, np.int64)
+        if self.config.dense is not None:
+            mark = time.perf_counter()
+            dense = dense_points(views, sparse.xyz, self.config.dense)
+            dense_xyz, dense_rgb, support = dense.xyz, dense.rgb, dense.support
+            summary["dense"] = {
+                "depth_maps": dense.depth_maps,
+                "points": len(dense.xyz),
+                "seconds": time.perf_counter() - mark,
+            }
+        xyz, rgb, stage, error, track = _combine(sparse, dense_xyz, dense_rgb, support)
+        cloud = TrainedCloud(xyz, rgb, _radii(xyz, self.config), stage, error, track, _mean_colour(views))
+        save_cloud(work_dir, cloud)
+        summary["points"] = len(cloud)
+        summary["train_s"] = time.perf_counter() - start
+        summary["settings"] = self.settings()
+        atomic_write_text(work_dir / TRAIN_SUMMARY, json.dumps(summary, indent=1, default=str) + "\n")
+
+    def render(self, export_dir: Path, work_dir: Path, cameras: Sequence[EvalCamera], out_dir: Path) -> None:
+        """Write `out_dir/<camera.id>.png` for every camera from the points `train` kept in `work_dir`."""
+        trained = load_cloud(Path(work_dir))
+        splats = SplatCloud(trained.xyz, trained.rgb, trained.radius)
+        for camera in cameras:
+            image = render_splats(
+                splats, camera.intrinsics, camera.world_from_cam, trained.background_rgb, self.config.splat
+            )
+            buffer = BytesIO()
+            Image.fromarray(image).save(buffer, format="PNG")
+            target = Path(out_dir) / f"{camera.id}.png"
+            target.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write_bytes(target, buffer.getvalue())

@@ -1,0 +1,48 @@
+"""Methods by name: `method_by_name("builtin")`. Registration is open, so other modules (the nerfstudio
+methods, a user's plugin) add theirs with `register_method` without this module knowing them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from pivot_testbed.bench.methods.builtin import BuiltinMethod
+from pivot_testbed.bench.methods.protocol import Method
+
+MethodFactory = Callable[..., Method]
+"""Builds a method from keyword options (e.g. `BuiltinMethod.from_options`)."""
+
+_FACTORIES: dict[str, MethodFactory] = {}
+
+
+def register_method(name: str, factory: MethodFactory, replace: bool = False) -> None:
+    """Make `method_by_name(name, **options)` call `factory(**options)`.
+
+    Registering a taken name is an error unless `replace` (so two plugins cannot silently shadow each other).
+    """
+    if not name or name != name.strip():
+        raise ValueError(f"method name must be a non-empty word, got {name!r}")
+    if name in _FACTORIES and not replace:
+        raise ValueError(f"method {name!r} is already registered (pass replace=True to override it)")
+    _FACTORIES[name] = factory
+
+
+def method_names() -> list[str]:
+    """The registered names, sorted."""
+    return sorted(_FACTORIES)
+
+
+def method_by_name(name: str, **options: Any) -> Method:
+    """A new instance of the method registered as `name`, configured by `options`.
+
+    Raises ValueError naming the known methods for an unknown name, and passes on the factory's error
+    for an unknown or invalid option.
+    """
+    factory = _FACTORIES.get(name)
+    if factory is None:
+        raise ValueError(f"unknown method {name!r}: known methods are {', '.join(sorted(_FACTORIES))}")
+    return factory(**options)
+
+
+register_method(BuiltinMethod.name, BuiltinMethod.from_options)

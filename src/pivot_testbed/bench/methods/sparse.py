@@ -1,0 +1,216 @@
+"""Sparse points by COLMAP at the FIXED training poses: SIFT, matching, triangulation, no pose refinement.
+
+This is COLMAP's `point_triangulator`: the export's model already has every training image registered
+with the pose and intrinsics the condition chose; a fresh database gets the same rigs, cameras, frames and
+images (same ids, same names), SIFT features and verified matches, and `pycolmap.triangulate_points`
+triangulates, merges and completes tracks and refines only the points (`refine_intrinsics=False`, poses
+constant). Wrong poses or intrinsics therefore cannot be corrected here: their rays miss each other, the
+points come out fewer (filtered by reprojection error and triangulation angle) and misplaced, which is
+exactly what the benchmark means to measure.
+
+Matching: exhaustive for small sets; otherwise sequential in capture order (COLMAP sorts by image name,
+and exported names are `<trajectory>__<index>`, so within a trajectory that is capture order) plus
+spatial neighbours from the fixed camera centres (written as Cartesian position priors), which also links
+trajectories.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pycolmap
+from numpy.typing import NDArray
+
+from pivot_testbed.geometry.frames import invert_pose
+
+
+@dataclass(frozen=True)
+class SparseOptions:
+    """Feature extraction, matching and triangulation settings."""
+
+    max_num_features: int = 8192
+    """SIFT features per image at most."""
+    peak_threshold: float = 0.004
+    """SIFT detection threshold (COLMAP's default is 0.0067); lower finds more features on low-contrast
+    texture, which aerial ground often is."""
+    exhaustive_max_images: int = 40
+    """Match every pair up to this many training images; beyond, sequential + spatial."""
+    sequential_overlap: int = 10
+    """Neighbours in capture order matched with each image (sequential matching)."""
+    spatial_neighbours: int = 12
+    """Nearest fixed camera centres matched with each image (spatial matching)."""
+    min_triangulation_angle_deg: float = 1.0
+    """Smallest ray angle to create and keep a point (COLMAP's default is 1.5)."""
+    keep_two_view_tracks: bool = True
+    """Triangulate points seen in only two images (COLMAP's mapper ignores them; with fixed poses they are
+    as trustworthy as longer tracks and double the points of sparse captures)."""
+    max_reprojection_error_px: float = 4.0
+    """Points whose track reprojects worse than this after refinement are removed (COLMAP's default)."""
+
+    def __post_init__(self) -> None:
+        if self.max_num_features < 64 or self.exhaustive_max_images < 2:
+            raise ValueError("sparse options: max_num_features >= 64, exhaustive_max_images >= 2")
+        if self.sequential_overlap < 1 or self.spatial_neighbours < 1:
+            raise ValueError("sparse options: sequential_overlap and spatial_neighbours must be at least 1")
+        if self.peak_threshold <= 0 or self.min_triangulation_angle_deg <= 0 or self.max_reprojection_error_px <= 0:
+            raise ValueError("sparse options: thresholds and angles must be positive")
+
+
+@dataclass(frozen=True)
+class SparsePoints:
+    """Triangulated points in the export's world."""
+
+    xyz: NDArray[np.float64] = field(repr=False)
+    rgb: NDArray[np.uint8] = field(repr=False)
+    error_px: NDArray[np.float64] = field(repr=False)
+    """Mean reprojection error of each point's track (pixels)."""
+    track_length: NDArray[np.int64] = field(repr=False)
+    summary: dict[str, Any]
+    """Counts and timings: images, keypoints, verified pairs, matching plan, seconds per step."""
+
+
+def _prepare_database(path: Path, model: pycolmap.Reconstruction) -> None:
+    """A new database with the model's rigs, cameras, frames and images under their own ids."""
+    path.unlink(missing_ok=True)
+    database = pycolmap.Database.open(str(path))
+    try:
+        for rig in model.rigs.values():
+            database.write_rig(rig, use_rig_id=True)
+        for camera in model.cameras.values():
+            database.write_camera(camera, use_camera_id=True)
+        for frame in model.frames.values():
+            database.write_frame(frame, use_frame_id=True)
+        for image in model.images.values():
+            database.write_image(image, use_image_id=True)
+    finally:
+        database.close()
+
+
+def _write_position_priors(path: Path, model: pycolmap.Reconstruction) -> float:
+    """Each image's fixed camera centre as a Cartesian position prior; returns the centres' extent."""
+    database = pycolmap.Database.open(str(path))
+    try:
+        centres = []
+        for image in model.images.values():
+            cam_from_world = np.eye(4)
+            cam_from_world[:3, :4] = image.cam_from_world().matrix()
+            centre = invert_pose(cam_from_world)[:3, 3]
+            centres.append(centre)
+            prior = pycolmap.PosePrior(
+                corr_data_id=image.data_id,
+                position=centre,
+                coordinate_system=pycolmap.PosePriorCoordinateSystem.CARTESIAN,
+            )
+            database.write_pose_prior(prior)
+    finally:
+        database.close()
+    points = np.asarray(centres)
+    return float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
+
+
+def _match(path: Path, model: pycolmap.Reconstruction, options: SparseOptions, seed: int) -> str:
+    """Verified matches in the database; returns the plan used (`exhaustive` or `sequential+spatial`)."""
+    verification = pycolmap.TwoViewGeometryOptions()
+    verification.ransac.random_seed = seed
+    if model.num_images() <= options.exhaustive_max_images:
+        pycolmap.match_exhaustive(str(path), verification_options=verification, device=pycolmap.Device.cpu)
+        return "exhaustive"
+    sequential = pycolmap.SequentialPairingOptions()
+    sequential.overlap = options.sequential_overlap
+    sequential.quadratic_overlap = False
+    pycolmap.match_sequential(
+        str(path), pairing_options=sequential, verification_options=verification, device=pycolmap.Device.cpu
+    )
+    spatial = pycolmap.SpatialPairingOptions()
+    spatial.ignore_z = False  # drones fly at several altitudes: height separates views
+    spatial.max_num_neighbors = options.spatial_neighbours
+    spatial.max_distance = 2.0 * _write_position_priors(path, model) + 1e-9
+    pycolmap.match_spatial(
+        str(path), pairing_options=spatial, verification_options=verification, device=pycolmap.Device.cpu
+    )
+    return "sequential+spatial"
+
+
+def _triangulation_options(options: SparseOptions, seed: int) -> pycolmap.IncrementalPipelineOptions:
+    pipeline = pycolmap.IncrementalPipelineOptions()
+    pipeline.random_seed = seed
+    pipeline.triangulation.ignore_two_view_tracks = not options.keep_two_view_tracks
+    pipeline.triangulation.min_angle = options.min_triangulation_angle_deg
+    pipeline.triangulation.random_seed = seed
+    pipeline.mapper.filter_min_tri_angle = options.min_triangulation_angle_deg
+    pipeline.mapper.filter_max_reproj_error = options.max_reprojection_error_px
+    pipeline.mapper.random_seed = seed
+    return pipeline
+
+
+def triangulate_fixed(
+    model: pycolmap.Reconstruction, image_dir: Path, work_dir: Path, options: SparseOptions, seed: int
+) -> SparsePoints:
+    """Sparse points of the images of `model` (files in `image_dir`) at their fixed poses and intrinsics.
+
+    Writes `work_dir/database.db` and the triangulated model in `work_dir/sparse/`; `model` itself is
+    not changed (pycolmap triangulates a copy).
+    """
+    pycolmap.logging.logtostderr = True
+    pycolmap.logging.minloglevel = 2
+    pycolmap.set_random_seed(seed)
+    work_dir.mkdir(parents=True, exist_ok=True)
+    database = work_dir / "database.db"
+    timings: dict[str, float] = {}
+    start = time.perf_counter()
+    _prepare_database(database, model)
+    extraction = pycolmap.FeatureExtractionOptions()
+    extraction.sift.max_num_features = options.max_num_features
+    extraction.sift.peak_threshold = options.peak_threshold
+    names = [model.images[i].name for i in sorted(model.images)]
+    pycolmap.extract_features(
+        str(database),
+        str(image_dir),
+        image_names=names,
+        extraction_options=extraction,
+        device=pycolmap.Device.cpu,
+    )
+    timings["features_s"] = time.perf_counter() - start
+    mark = time.perf_counter()
+    plan = _match(database, model, options, seed)
+    timings["matching_s"] = time.perf_counter() - mark
+    mark = time.perf_counter()
+    output = work_dir / "sparse"
+    output.mkdir(exist_ok=True)
+    triangulated = pycolmap.triangulate_points(
+        pycolmap.Reconstruction(model),  # a copy: triangulation fills in the images' observations
+        str(database),
+        str(image_dir),
+        str(output),
+        clear_points=True,
+        options=_triangulation_options(options, seed),
+        refine_intrinsics=False,
+    )
+    timings["triangulation_s"] = time.perf_counter() - mark
+    handle = pycolmap.Database.open(str(database))
+    try:
+        keypoints, pairs = handle.num_keypoints(), handle.num_verified_image_pairs()
+    finally:
+        handle.close()
+    ids = sorted(triangulated.points3D)
+    points = [triangulated.points3D[i] for i in ids]
+    summary = {
+        "images": model.num_images(),
+        "keypoints": int(keypoints),
+        "verified_pairs": int(pairs),
+        "matching": plan,
+        "points": len(points),
+        "options": asdict(options),
+        **timings,
+    }
+    return SparsePoints(
+        xyz=np.array([p.xyz for p in points], dtype=np.float64).reshape(-1, 3),
+        rgb=np.array([p.color for p in points], dtype=np.uint8).reshape(-1, 3),
+        error_px=np.array([p.error for p in points], dtype=np.float64),
+        track_length=np.array([p.track.length() for p in points], dtype=np.int64),
+        summary=summary,
+    )

@@ -1,0 +1,116 @@
+"""A spec resolved against a scene: the independent runs, and what was dropped and why."""
+
+from __future__ import annotations
+
+import fnmatch
+from dataclasses import dataclass
+from pathlib import Path
+
+from pivot_testbed.bench.spec import BenchmarkSpec, ConditionSpec, Spec
+from pivot_testbed.scene.conditions import PoseCondition
+from pivot_testbed.scene.enums import IntrinsicsSource, PoseSource
+from pivot_testbed.scene.model import Scene
+
+
+@dataclass(frozen=True)
+class RunPlan:
+    """One (benchmark, scene, condition, method, seed): an independent, resumable unit of work."""
+
+    benchmark: str
+    scene_name: str
+    scene_dir: Path
+    method: str
+    seed: int
+    condition: ConditionSpec
+    train: tuple[str, ...]
+    eval: tuple[str, ...]
+    spec: BenchmarkSpec
+
+    @property
+    def relative_dir(self) -> Path:
+        return Path(self.benchmark) / self.scene_name / self.method / self.condition.label / f"seed-{self.seed}"
+
+    @property
+    def key(self) -> dict[str, object]:
+        return {
+            "benchmark": self.benchmark,
+            "scene": self.scene_name,
+            "method": self.method,
+            "condition": self.condition.poses,
+            "eval_condition": self.condition.eval_poses or self.condition.poses,
+            "intrinsics": self.condition.intrinsics.value,
+            "seed": self.seed,
+        }
+
+
+@dataclass(frozen=True)
+class ResolvedBenchmark:
+    runs: list[RunPlan]
+    notes: list[str]
+    """What was adapted: trajectories the scene lacks, conditions needing absent sources."""
+
+
+def _match(patterns: list[str], names: list[str]) -> tuple[list[str], list[str]]:
+    """Names matching any pattern (in scene order), and the patterns that matched nothing."""
+    matched = [n for n in names if any(fnmatch.fnmatchcase(n, p) for p in patterns)]
+    unmatched = [p for p in patterns if not any(fnmatch.fnmatchcase(n, p) for n in names)]
+    return matched, unmatched
+
+
+def _missing_source(scene: Scene, condition: ConditionSpec, train: list[str]) -> str | None:
+    sources = scene.pose_sources()
+    for code in filter(None, (condition.poses, condition.eval_poses)):
+        for source in PoseCondition.parse(code).sources:
+            if source not in sources:
+                return f"the scene has no {source.value} poses"
+    if condition.intrinsics is IntrinsicsSource.TRUE and IntrinsicsSource.TRUE not in scene.intrinsics_sources():
+        return "the scene has no true intrinsics"
+    lacking = [t for t in train if condition.intrinsics not in scene.trajectory(t).intrinsics]
+    if lacking:
+        return f"{', '.join(lacking)} lack {condition.intrinsics.value} intrinsics"
+    if PoseSource.OPTIMIZED in PoseCondition.parse(condition.poses).sources and not any(
+        f.registered for t in train for f in scene.trajectory(t).frames
+    ):
+        return "no training frame is registered"
+    return None
+
+
+def resolve(spec: Spec, scene: Scene, scene_dir: Path, methods: list[str] | None = None) -> ResolvedBenchmark:
+    """Every run of `spec` on `scene`; raises when a benchmark has nothing left to train on."""
+    names = scene.trajectory_names
+    runs: list[RunPlan] = []
+    notes: list[str] = []
+    for family, benchmark in spec.benchmarks.items():
+        train, absent = _match(benchmark.train, names)
+        if absent:
+            notes.append(f"{family}: training trajectories not in scene {scene.name!r}: {', '.join(absent)}")
+        if not train:
+            raise ValueError(
+                f"{family}: none of the training trajectories {benchmark.train} is in scene {scene.name!r} "
+                f"(it has {', '.join(names)})"
+            )
+        evaluated, absent_eval = _match(benchmark.eval, [n for n in names if n not in train])
+        explicit_absent = [p for p in absent_eval if not any(c in p for c in "*?[")]
+        if explicit_absent:
+            notes.append(f"{family}: evaluation trajectories not in scene: {', '.join(explicit_absent)}")
+        for condition in benchmark.conditions:
+            reason = _missing_source(scene, condition, train)
+            if reason:
+                notes.append(f"{family}: condition {condition.label} dropped: {reason}")
+                continue
+            for method in methods or spec.methods:
+                for seed in spec.seeds:
+                    runs.append(
+                        RunPlan(
+                            family,
+                            scene.name,
+                            scene_dir,
+                            method,
+                            seed,
+                            condition,
+                            tuple(train),
+                            tuple(evaluated),
+                            benchmark,
+                        )
+                    )
+    return ResolvedBenchmark(runs, notes)

@@ -1,0 +1,195 @@
+"""`pivot bench report`: the paper's tables (Markdown, CSV, LaTeX), figures (PNG) and a report.md.
+
+Tables: BM1 seen / unseen averages per scene and method; BM2 per pose condition with delta PSNR
+against OO; BM3 per intrinsics with delta PSNR against optimized; and each per trajectory.
+Figures: the Chamfer-vs-LPIPS scatter per scene and method, the trajectory distance heatmap of each
+scene, and qualitative grids (ground truth beside each condition's render of the same frame).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from PIL import Image
+
+from pivot_testbed.bench.evaluate import RENDER_SUFFIX
+from pivot_testbed.bench.results import MANIFEST_FILE, collect, finished_runs, write_table
+from pivot_testbed.fsutil import atomic_write_text
+from pivot_testbed.scene.io import load_scene
+
+METRICS = ["psnr", "ssim", "lpips"]
+REPORT_FILE = "report.md"
+
+
+def markdown_table(table: pd.DataFrame, digits: int = 3) -> str:
+    """A GitHub Markdown table of a flat DataFrame (numbers rounded)."""
+    header = "| " + " | ".join(str(c) for c in table.columns) + " |"
+    rule = "| " + " | ".join("---" for _ in table.columns) + " |"
+    rows = []
+    for values in table.itertuples(index=False):
+        cells = [f"{v:.{digits}f}" if isinstance(v, float) else str(v) for v in values]
+        rows.append("| " + " | ".join(cells) + " |")
+    return "\n".join([header, rule, *rows])
+
+
+def _means(rows: pd.DataFrame, by: list[str]) -> pd.DataFrame:
+    grouped = rows.groupby(by, sort=False)
+    table = grouped[METRICS].mean().reset_index()
+    table.insert(len(by), "frames", grouped.size().to_numpy())
+    return table
+
+
+def bm1_table(rows: pd.DataFrame) -> pd.DataFrame:
+    """Seen vs unseen averages per scene and method (BM1)."""
+    return _means(rows[rows.benchmark == "BM1"], ["scene", "method", "role"])
+
+
+def _delta_table(rows: pd.DataFrame, benchmark: str, column: str, reference: str) -> pd.DataFrame:
+    part = rows[rows.benchmark == benchmark]
+    table = _means(part, ["scene", "method", column])
+    base = table[table[column] == reference].set_index(["scene", "method"])["psnr"]
+    keys = pd.MultiIndex.from_frame(table[["scene", "method"]])
+    table["delta_psnr"] = table["psnr"].to_numpy() - base.reindex(keys).to_numpy()
+    return table
+
+
+def bm2_table(rows: pd.DataFrame) -> pd.DataFrame:
+    """Per pose condition, with delta PSNR against OO (BM2)."""
+    return _delta_table(rows, "BM2", "condition", "OO")
+
+
+def bm3_table(rows: pd.DataFrame) -> pd.DataFrame:
+    """Per intrinsics source, with delta PSNR against optimized (BM3)."""
+    return _delta_table(rows, "BM3", "intrinsics", "optimized")
+
+
+def per_trajectory_table(rows: pd.DataFrame) -> pd.DataFrame:
+    by = ["benchmark", "scene", "method", "condition", "intrinsics", "trajectory", "role"]
+    table = _means(rows, by)
+    chamfer = rows.groupby(by, sort=False)[["chamfer_t", "chamfer_r", "chamfer_tr"]].first().reset_index()
+    return table.merge(chamfer, on=by)
+
+
+def _write_tables(out: Path, name: str, table: pd.DataFrame) -> str:
+    table.to_csv(out / f"{name}.csv", index=False)
+    atomic_write_text(out / f"{name}.tex", table.to_latex(index=False, float_format="%.3f"))
+    markdown = markdown_table(table)
+    atomic_write_text(out / f"{name}.md", markdown + "\n")
+    return markdown
+
+
+def scatter_figure(rows: pd.DataFrame, path: Path) -> None:
+    """Chamfer distance (tr) of each evaluation trajectory vs its LPIPS, seen and unseen apart (BM1)."""
+    part = rows[rows.benchmark == "BM1"]
+    groups = list(part.groupby(["scene", "method"]))
+    fig, axes = plt.subplots(1, max(1, len(groups)), figsize=(5 * max(1, len(groups)), 4), squeeze=False)
+    for ax, ((scene, method), data) in zip(axes[0], groups, strict=False):
+        per = data.groupby(["trajectory", "role"]).agg(chamfer=("chamfer_tr", "first"), lpips=("lpips", "mean"))
+        for role, colour in (("seen", "tab:blue"), ("unseen", "tab:red")):
+            points = per.xs(role, level="role") if role in per.index.get_level_values("role") else None
+            if points is None:
+                continue
+            ax.scatter(points["chamfer"], points["lpips"], c=colour, label=role)
+            for name, point in points.iterrows():
+                ax.annotate(str(name), (point["chamfer"], point["lpips"]), fontsize=7, alpha=0.7)
+        ax.set_xlabel("directed pose Chamfer distance D(eval -> train), tr")
+        ax.set_ylabel("LPIPS (mean per trajectory)")
+        ax.set_title(f"{scene} / {method}")
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def heatmap_figure(scene_dir: Path, path: Path) -> None:
+    """The scene's stored t / r / tr matrices of optimized poses."""
+    scene = load_scene(scene_dir)
+    matrices = [d for d in scene.distances if d.pose_source.value == "optimized"] or scene.distances
+    fig, axes = plt.subplots(1, len(matrices), figsize=(5.5 * len(matrices), 5), squeeze=False)
+    for ax, record in zip(axes[0], matrices, strict=True):
+        image = ax.imshow(np.array(record.values), cmap="viridis")
+        ax.set_xticks(range(len(record.columns)), record.columns, rotation=90, fontsize=7)
+        ax.set_yticks(range(len(record.rows)), record.rows, fontsize=7)
+        ax.set_title(f"D(row -> column), d_{record.variant}, {record.pose_source.value}")
+        fig.colorbar(image, ax=ax, shrink=0.7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def qualitative_grid(run_root: Path, rows: pd.DataFrame, benchmark: str, column: str, path: Path) -> bool:
+    """Ground truth beside each condition's render of one frame every condition evaluated."""
+    part = rows[rows.benchmark == benchmark]
+    if part.empty:
+        return False
+    per_frame = part.groupby("frame_id")[column].nunique()
+    common = per_frame[per_frame == part[column].nunique()].index
+    if common.empty:
+        return False
+    frame_id = sorted(common)[len(common) // 2]
+    runs = {}
+    for run in finished_runs(run_root):
+        manifest = json.loads((run / MANIFEST_FILE).read_text())
+        if manifest["run"]["benchmark"] == benchmark:
+            key = manifest["run"]["condition"] if column == "condition" else manifest["run"]["intrinsics"]
+            runs[key] = run
+    labels = sorted(runs)
+    first = runs[labels[0]]
+    cameras = json.loads((first / "export" / "eval_cameras.json").read_text())["cameras"]
+    truth = next(c for c in cameras if c["id"] == frame_id)
+    panels = [("ground truth", Image.open(first / "export" / truth["image"]).convert("RGB"))]
+    for label in labels:
+        render = runs[label] / "renders" / f"{frame_id}{RENDER_SUFFIX}"
+        panels.append((label, Image.open(render).convert("RGB")))
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.6 * len(panels), 2.6), squeeze=False)
+    for ax, (label, image) in zip(axes[0], panels, strict=True):
+        ax.imshow(image)
+        ax.set_title(label, fontsize=9)
+        ax.axis("off")
+    fig.suptitle(f"{benchmark}: {frame_id}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
+def write_report(run_root: Path) -> Path:
+    """Collect the finished runs and write tables, figures and report.md under `run_root/report/`."""
+    rows = collect(run_root)
+    write_table(run_root / "results.parquet", rows)
+    out = run_root / "report"
+    out.mkdir(exist_ok=True)
+    sections = ["# PIVOT benchmark report", "", f"{len(rows)} evaluated frames from `{run_root}`.", ""]
+    tables = {
+        "bm1_seen_unseen": ("BM1: seen vs unseen trajectories", bm1_table(rows)),
+        "bm2_poses": ("BM2: pose sources (delta PSNR vs OO)", bm2_table(rows)),
+        "bm3_intrinsics": ("BM3: intrinsics (delta PSNR vs optimized)", bm3_table(rows)),
+        "per_trajectory": ("Per trajectory", per_trajectory_table(rows)),
+    }
+    for name, (title, table) in tables.items():
+        if table.empty:
+            continue
+        sections += [f"## {title}", "", _write_tables(out, name, table), "", f"(`report/{name}.csv`, `.tex`)", ""]
+    figures = ["## Figures", ""]
+    if (rows.benchmark == "BM1").any():
+        scatter_figure(rows, out / "bm1_chamfer_vs_lpips.png")
+        figures += ["![Chamfer vs LPIPS](report/bm1_chamfer_vs_lpips.png)", ""]
+    for scene_path in sorted(
+        {json.loads((r / MANIFEST_FILE).read_text())["scene"]["path"] for r in finished_runs(run_root)}
+    ):
+        name = Path(scene_path).name
+        heatmap_figure(Path(scene_path), out / f"distances_{name}.png")
+        figures += [f"![trajectory distances of {name}](report/distances_{name}.png)", ""]
+    for benchmark, column in (("BM2", "condition"), ("BM3", "intrinsics")):
+        if qualitative_grid(run_root, rows, benchmark, column, out / f"{benchmark.lower()}_qualitative.png"):
+            figures += [f"![{benchmark} renders](report/{benchmark.lower()}_qualitative.png)", ""]
+    path = run_root / REPORT_FILE
+    atomic_write_text(path, "\n".join(sections + figures))
+    return path

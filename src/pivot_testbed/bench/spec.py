@@ -1,0 +1,97 @@
+"""Declarative benchmark specifications (TOML), shipped as presets and editable by users."""
+
+from __future__ import annotations
+
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from pivot_testbed.scene.conditions import PoseCondition
+from pivot_testbed.scene.enums import IntrinsicsSource, UnregisteredPolicy
+from pivot_testbed.scene.io import format_validation_error
+
+PRESET_FAMILIES = ("BM1", "BM2", "BM3")
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ConditionSpec(_Model):
+    poses: str
+    """Pose condition, translation letter first: OO, OM, MO, MM, TT, ..."""
+    intrinsics: IntrinsicsSource = IntrinsicsSource.OPTIMIZED
+    eval_poses: str | None = None
+    """Pose condition of the evaluation cameras when it differs from training's (default: the same)."""
+
+    @field_validator("poses", "eval_poses")
+    @classmethod
+    def _condition(cls, value: str | None) -> str | None:
+        return None if value is None else PoseCondition.parse(value).code
+
+    @property
+    def label(self) -> str:
+        suffix = f"-eval{self.eval_poses}" if self.eval_poses else ""
+        return f"{self.poses}{suffix}-{self.intrinsics.value}"
+
+
+class BenchmarkSpec(_Model):
+    description: str = ""
+    train: list[str] = Field(min_length=1)
+    """Training trajectories (names or wildcards)."""
+    eval: list[str] = Field(default_factory=list)
+    """Unseen evaluation trajectories (names or wildcards; training trajectories are never unseen)."""
+    holdout: float | None = Field(default=0.1, gt=0.0, lt=1.0)
+    """Share of each training trajectory's usable frames held out as seen evaluation frames..."""
+    every: int | None = Field(default=None, ge=2)
+    """...or every n-th frame instead."""
+    max_frames: int | None = Field(default=None, ge=1)
+    """Frames per trajectory, evenly spaced (None: all)."""
+    unregistered: UnregisteredPolicy = UnregisteredPolicy.DROP
+    conditions: list[ConditionSpec] = Field(min_length=1)
+
+
+class Spec(_Model):
+    schema_version: int = 1
+    name: str
+    methods: list[str] = Field(default_factory=lambda: ["builtin"], min_length=1)
+    seeds: list[int] = Field(default_factory=lambda: [0], min_length=1)
+    benchmarks: dict[str, BenchmarkSpec] = Field(min_length=1)
+
+    def only(self, families: list[str]) -> Spec:
+        missing = [f for f in families if f not in self.benchmarks]
+        if missing:
+            raise ValueError(
+                f"spec {self.name!r} has no benchmark {', '.join(missing)} (it has {list(self.benchmarks)})"
+            )
+        return self.model_copy(update={"benchmarks": {f: self.benchmarks[f] for f in families}})
+
+
+def parse_spec(text: str, where: str) -> Spec:
+    try:
+        document = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ValueError(f"{where}: not valid TOML: {error}") from None
+    try:
+        return Spec.model_validate(document)
+    except ValidationError as error:
+        raise ValueError(f"{where}: " + "; ".join(format_validation_error(error, document))) from None
+
+
+def preset_spec() -> Spec:
+    text = resources.files("pivot_testbed.bench").joinpath("presets/pivot.toml").read_text(encoding="utf-8")
+    return parse_spec(text, "preset pivot.toml")
+
+
+def load_spec(name_or_path: str) -> Spec:
+    """`BM1`, `BM2`, `BM3`, `all` (the shipped preset), or the path of a TOML spec."""
+    if name_or_path == "all":
+        return preset_spec()
+    if name_or_path in PRESET_FAMILIES:
+        return preset_spec().only([name_or_path])
+    path = Path(name_or_path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such spec file (or use BM1, BM2, BM3, all)")
+    return parse_spec(path.read_text(encoding="utf-8"), str(path))

@@ -1,0 +1,128 @@
+"""`pivot bench run | score | collect | report`: the PIVOT benchmarks BM1-BM3."""
+
+from __future__ import annotations
+
+import json
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from pivot_testbed.bench.evaluate import score_renders
+from pivot_testbed.bench.methods.protocol import read_eval_cameras
+from pivot_testbed.bench.plan import resolve
+from pivot_testbed.bench.report import write_report
+from pivot_testbed.bench.results import collect, write_table
+from pivot_testbed.bench.runner import RunOutcome, claim_run_root, run_all
+from pivot_testbed.bench.spec import load_spec
+from pivot_testbed.cli.errors import user_errors
+from pivot_testbed.metrics import ImageMetrics, MetricSettings
+from pivot_testbed.scene.io import load_scene, scene_file
+
+console = Console()
+
+
+class Executor(StrEnum):
+    LOCAL = "local"
+    RAY = "ray"
+
+bench_app = typer.Typer(help="Run, score, collect and report the PIVOT benchmarks BM1-BM3.", no_args_is_help=True)
+
+RunDir = Annotated[Path, typer.Option("--out", help="Run folder: one subfolder per run, results beside them.")]
+
+
+@bench_app.command("run")
+@user_errors
+def run(
+    spec: Annotated[str, typer.Argument(help="BM1, BM2, BM3, all (the shipped preset), or a TOML spec file.")],
+    scene: Annotated[list[Path], typer.Option(help="Processed scene folder (repeatable).")],
+    out: RunDir,
+    method: Annotated[
+        list[str] | None, typer.Option(help="Method(s) to run (default: the spec's), e.g. builtin.")
+    ] = None,
+    jobs: Annotated[int, typer.Option(help="Runs in parallel, each in its own process.", min=1)] = 1,
+    lpips_net: Annotated[str, typer.Option(help="LPIPS backbone: alex (nerfstudio, gsplat) or vgg.")] = "alex",
+    executor: Annotated[Executor, typer.Option(help="local: processes on this machine; ray: one Ray task per run.")] = (
+        Executor.LOCAL
+    ),
+    address: Annotated[
+        str, typer.Option(help="Ray cluster address for --executor ray: auto, HOST:PORT, or local (start one).")
+    ] = "auto",
+) -> None:
+    """Run every (benchmark, scene, condition, method, seed) of a spec; finished runs are not redone."""
+    chosen = load_spec(spec)
+    claim_run_root(out, chosen)
+    plans = []
+    for scene_dir in scene:
+        resolved = resolve(chosen, load_scene(scene_dir), scene_file(scene_dir).parent, method)
+        for note in resolved.notes:
+            console.print(f"[yellow]note:[/] {escape(note)}", highlight=False)
+        plans.extend(resolved.runs)
+    with Progress(
+        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=console
+    ) as bar:
+        task = bar.add_task("runs", total=len(plans))
+
+        def done(outcome: RunOutcome) -> None:
+            state = "already done" if outcome.skipped else f"{outcome.seconds:.0f} s"
+            bar.console.print(f"{outcome.plan.relative_dir}: {state}", highlight=False)
+            bar.advance(task)
+
+        settings = MetricSettings(lpips_net=lpips_net)  # type: ignore[arg-type]
+        if executor is Executor.RAY:
+            from pivot_testbed.bench.ray_executor import run_all_ray
+
+            run_all_ray(plans, out, None if address == "local" else address, settings, on_done=done)
+        else:
+            run_all(plans, out, jobs=jobs, metric_settings=settings, on_done=done)
+    table = collect(out)
+    write_table(out / "results.parquet", table)
+    console.print(f"{len(plans)} runs, {len(table)} frame rows: {out / 'results.parquet'}")
+
+
+@bench_app.command("score")
+@user_errors
+def score(
+    export: Annotated[Path, typer.Argument(help="The export the method read (holds eval_cameras.json).")],
+    renders: Annotated[Path, typer.Argument(help="Folder of renders: <frame id>.png for every evaluation camera.")],
+    output: Annotated[
+        Path, typer.Option("--output", "-o", help="Where to write the per-frame table (.parquet or .csv).")
+    ],
+    lpips_net: Annotated[str, typer.Option(help="LPIPS backbone: alex or vgg.")] = "alex",
+) -> None:
+    """Score a folder of renders made by any method against the export's evaluation cameras."""
+    import pandas as pd
+
+    cameras = read_eval_cameras(export)
+    metrics = ImageMetrics(MetricSettings(lpips_net=lpips_net))  # type: ignore[arg-type]
+    scores = score_renders(export, renders, cameras, metrics)
+    table = pd.DataFrame([s.__dict__ for s in scores])
+    if output.suffix == ".csv":
+        output.parent.mkdir(parents=True, exist_ok=True)
+        table.to_csv(output, index=False)
+    else:
+        write_table(output, table)
+    means = table.groupby("role")[["psnr", "ssim", "lpips"]].mean()
+    console.print(means.to_string(float_format=lambda v: f"{v:.4f}"))
+    console.print(json.dumps({"metrics": metrics.as_dict()}))
+
+
+@bench_app.command("collect")
+@user_errors
+def collect_command(run_dir: Annotated[Path, typer.Argument(help="A run folder of `pivot bench run`.")]) -> None:
+    """Gather every finished run's rows into RUN_DIR/results.parquet (partial runs are left out)."""
+    table = collect(run_dir)
+    write_table(run_dir / "results.parquet", table)
+    console.print(f"{len(table)} frame rows from {table.groupby(['benchmark', 'condition']).ngroups} runs")
+
+
+@bench_app.command("report")
+@user_errors
+def report(run_dir: Annotated[Path, typer.Argument(help="A run folder of `pivot bench run`.")]) -> None:
+    """Tables (Markdown, CSV, LaTeX), figures and report.md for a run folder."""
+    path = write_report(run_dir)
+    console.print(f"report: {path}")

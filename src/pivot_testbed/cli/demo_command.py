@@ -1,0 +1,42 @@
+"""`pivot demo`: the main job on the embedded default, end to end.
+
+A synthetic scene is captured (`pivot synth --preset demo`), processed (`pivot process`, with its
+ground truth attached afterwards for the TT and true-intrinsics conditions), run through BM1-BM3 with
+the built-in method (`pivot bench run all`), and reported (`pivot bench report`). Every step resumes:
+a second run reuses what the first one finished.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+
+from pivot_testbed.cli import bench_command, process_command, synth_command
+from pivot_testbed.synth.presets import PresetName
+
+console = Console()
+
+
+def demo(
+    out: Annotated[Path, typer.Argument(help="Folder for the demo's capture, scene, runs and report.")] = Path(
+        "demo_out"
+    ),
+    preset: Annotated[str, typer.Option(help="Synthetic preset: demo (default) or tiny (a quick look).")] = "demo",
+    seed: Annotated[int, typer.Option(help="Seed of the synthetic world, trajectories and noise.")] = 0,
+    jobs: Annotated[int, typer.Option(help="Benchmark runs in parallel.", min=1)] = 1,
+) -> None:
+    """Capture a synthetic scene, process it, run BM1-BM3 with the built-in method, and write the report."""
+    capture, scene, runs = out / "capture", out / "scene", out / "runs"
+    if not (capture / "ground_truth.json").is_file():
+        console.rule(f"1/4 pivot synth --preset {preset}")
+        synth_command.synth(capture, preset=PresetName(preset), seed=seed, overwrite=capture.exists())
+    console.rule("2/4 pivot process (ground truth attached afterwards)")
+    process_command.process(capture, scene, attach_ground_truth=True)
+    console.rule("3/4 pivot bench run all --method builtin")
+    bench_command.run("all", scene=[scene], out=runs, method=["builtin"], jobs=jobs)
+    console.rule("4/4 pivot bench report")
+    bench_command.report(runs)
+    console.print(f"[bold]report:[/] {runs / 'report.md'}")

@@ -1,0 +1,70 @@
+"""Benchmark specs: presets, user TOML, and their resolution against the trajectories a scene has."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from pivot_testbed.bench.plan import resolve
+from pivot_testbed.bench.spec import load_spec, parse_spec, preset_spec
+from pivot_testbed.scene.enums import IntrinsicsSource, PoseSource
+from pivot_testbed.scene.example import example_scene
+
+
+def test_presets_follow_pivot_v1() -> None:
+    spec = preset_spec()
+    assert list(spec.benchmarks) == ["BM1", "BM2", "BM3"]
+    assert [c.poses for c in spec.benchmarks["BM2"].conditions] == ["OO", "OM", "MO", "MM", "TT"]
+    assert [c.intrinsics.value for c in spec.benchmarks["BM3"].conditions] == ["optimized", "calibrated", "true"]
+    assert list(load_spec("BM2").benchmarks) == ["BM2"]
+
+
+def test_resolution_on_a_scene_with_truth() -> None:
+    scene = example_scene(frames_per_trajectory=8)
+    resolved = resolve(preset_spec(), scene, Path("unused"))
+    bm1 = [r for r in resolved.runs if r.benchmark == "BM1"]
+    assert bm1[0].train == ("orbit_inward_low", "orbit_inward_mid", "traversal_forward_low")
+    assert bm1[0].eval == ("orbit_outward_low",)
+    assert [r.condition.label for r in resolved.runs if r.benchmark == "BM2"] == [
+        "OO-optimized", "OM-optimized", "MO-optimized", "MM-optimized", "TT-optimized",
+    ]  # fmt: skip
+    assert any("traversal_left_low" in note for note in resolved.notes)  # absent trajectories are said
+
+
+def test_conditions_needing_absent_sources_are_dropped_and_said() -> None:
+    scene = example_scene(frames_per_trajectory=8)
+    for trajectory in scene.trajectories:
+        trajectory.intrinsics.pop(IntrinsicsSource.TRUE)
+        for frame in trajectory.frames:
+            frame.poses.pop(PoseSource.TRUE)
+    resolved = resolve(preset_spec(), scene, Path("unused"))
+    labels = {(r.benchmark, r.condition.label) for r in resolved.runs}
+    assert ("BM2", "TT-optimized") not in labels and ("BM3", "OO-true") not in labels
+    assert any("TT-optimized dropped: the scene has no true poses" in n for n in resolved.notes)
+    assert any("OO-true dropped: the scene has no true intrinsics" in n for n in resolved.notes)
+
+
+def test_spec_naming_no_present_trajectory_is_an_error(tmp_path: Path) -> None:
+    spec = parse_spec('name = "x"\n[benchmarks.B]\ntrain = ["nowhere_*"]\nconditions = [{ poses = "OO" }]\n', "inline")
+    with pytest.raises(ValueError, match=r"B: none of the training trajectories \['nowhere_\*'\] is in scene"):
+        resolve(spec, example_scene(frames_per_trajectory=4), tmp_path)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("name = ", "not valid TOML"),
+        ('name = "x"\n[benchmarks.B]\ntrain = ["a"]\nconditions = [{ poses = "OX" }]\n', "translation then rotation"),
+        ('name = "x"\n[benchmarks.B]\ntrain = ["a"]\nconditions = []\n', "conditions"),
+        ('name = "x"\n[benchmarks.B]\ntrain = ["a"]\nconditions = [{ poses = "OO" }]\ncolour = 1\n', "colour"),
+    ],
+)
+def test_bad_specs(text: str, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        parse_spec(text, "inline.toml")
+
+
+def test_missing_spec_file() -> None:
+    with pytest.raises(FileNotFoundError, match="no such spec file"):
+        load_spec("nowhere.toml")

@@ -1,0 +1,110 @@
+"""The built-in method end to end on a synthetic export: real renders that respond to the condition."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pycolmap
+import pytest
+from PIL import Image
+
+from pivot_testbed.bench.methods import BuiltinMethod, EvalCamera, read_eval_cameras
+from pivot_testbed.bench.methods.cloud import PointStage, load_cloud
+from pivot_testbed.metrics import psnr
+from pivot_testbed.scene.points import read_points_ply
+from tests.bench_methods.conftest import TrainedRun
+from tests.bench_methods.synthetic import HEIGHT, WIDTH
+
+pytestmark = pytest.mark.slow
+
+MIN_GAIN_DB = 2.0
+"""How far the clean renders of held-out views must beat a constant image of the training images' mean."""
+
+
+def _image(path: Path) -> np.ndarray:
+    with Image.open(path) as image:
+        return np.asarray(image.convert("RGB"), dtype=np.float32) / 255.0
+
+
+def _psnr(run: TrainedRun, camera: EvalCamera) -> float:
+    return psnr(_image(run.renders / f"{camera.id}.png"), _image(run.export / camera.image))
+
+
+def _mean_psnr(run: TrainedRun, role: str) -> float:
+    return float(np.mean([_psnr(run, c) for c in run.cameras if c.role == role]))
+
+
+def test_renders_every_camera_at_its_size_without_holes(clean_run: TrainedRun) -> None:
+    background = np.rint(load_cloud(clean_run.work).background_rgb * 255).astype(np.uint8)
+    for camera in clean_run.cameras:
+        path = clean_run.renders / f"{camera.id}.png"  # id "<trajectory>/<index>": one folder per trajectory
+        assert path.parent.name == camera.trajectory
+        with Image.open(path) as image:
+            assert image.mode == "RGB" and image.size == (WIDTH, HEIGHT)
+            pixels = np.asarray(image)
+        # Push-pull gives every pixel a colour from nearby points: no black holes, no bare background.
+        assert not (pixels == 0).all(axis=2).any()
+        assert (pixels == background).all(axis=2).mean() < 0.01
+
+
+def test_keeps_coloured_sparse_and_dense_points_at_the_fixed_poses(clean_run: TrainedRun) -> None:
+    cloud = load_cloud(clean_run.work)
+    sparse, dense = cloud.stage == PointStage.SPARSE, cloud.stage == PointStage.DENSE
+    assert sparse.sum() > 500 and dense.sum() > 20 * sparse.sum()
+    assert (cloud.track_length[sparse] >= 2).all() and np.nanmax(cloud.error_px[sparse]) <= 4.0
+    assert np.isnan(cloud.error_px[dense]).all() and (cloud.radius > 0).all()
+    assert len(read_points_ply(clean_run.work / "points.ply")) == len(cloud)
+    summary = json.loads((clean_run.work / "train.json").read_text())
+    assert summary["sparse"]["matching"] == "exhaustive" and summary["dense"]["depth_maps"] == 16
+    # Triangulation changed no pose and no intrinsic.
+    given = pycolmap.Reconstruction(str(clean_run.export / "sparse" / "0"))
+    triangulated = pycolmap.Reconstruction(str(clean_run.work / "sparse"))
+    for image_id, image in given.images.items():
+        np.testing.assert_array_equal(
+            triangulated.images[image_id].cam_from_world().matrix(), image.cam_from_world().matrix()
+        )
+    np.testing.assert_array_equal(triangulated.cameras[1].params, given.cameras[1].params)
+
+
+def test_held_out_views_beat_a_constant_image(clean_run: TrainedRun) -> None:
+    background = load_cloud(clean_run.work).background_rgb
+    for camera in clean_run.cameras:
+        if camera.role != "seen":
+            continue
+        target = _image(clean_run.export / camera.image)
+        constant = psnr(np.broadcast_to(background, target.shape).astype(np.float32).copy(), target)
+        assert _psnr(clean_run, camera) > constant + MIN_GAIN_DB, camera.id
+
+
+def test_unseen_views_far_from_the_training_poses_score_lower(clean_run: TrainedRun) -> None:
+    assert _mean_psnr(clean_run, "unseen") < _mean_psnr(clean_run, "seen") - 3.0
+
+
+def test_wrong_training_poses_give_fewer_points_and_worse_renders(
+    clean_run: TrainedRun, perturbed_run: TrainedRun
+) -> None:
+    assert len(load_cloud(perturbed_run.work)) < 0.5 * len(load_cloud(clean_run.work))
+    assert _mean_psnr(perturbed_run, "seen") < _mean_psnr(clean_run, "seen") - 2.0
+
+
+def test_same_seed_same_bytes(clean_run: TrainedRun, tmp_path: Path) -> None:
+    method = BuiltinMethod()
+    method.train(clean_run.export, tmp_path / "work", seed=0)
+    method.render(clean_run.export, tmp_path / "work", clean_run.cameras, tmp_path / "renders")
+    for camera in clean_run.cameras:
+        again = (tmp_path / "renders" / f"{camera.id}.png").read_bytes()
+        assert again == (clean_run.renders / f"{camera.id}.png").read_bytes(), camera.id
+
+
+def test_an_export_with_nothing_to_reconstruct_still_renders(example_export: Path, tmp_path: Path) -> None:
+    """Noise images of a real `export_scene` export (OPENCV cameras): no point, yet every render is written."""
+    method = BuiltinMethod()
+    method.train(example_export, tmp_path / "work", seed=0)
+    cameras = read_eval_cameras(example_export)
+    method.render(example_export, tmp_path / "work", cameras, tmp_path / "renders")
+    assert len(load_cloud(tmp_path / "work")) < 100
+    for camera in cameras:
+        with Image.open(tmp_path / "renders" / f"{camera.id}.png") as image:
+            assert image.size == (camera.intrinsics.width, camera.intrinsics.height)
