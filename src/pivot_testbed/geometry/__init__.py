@@ -6,6 +6,7 @@ says `_deg`.
 """
 
 from pivot_testbed.geometry.alignment import DEGENERATE_RTOL, Similarity, umeyama
+from pivot_testbed.geometry.arrays import finite_1d
 from pivot_testbed.geometry.camera import (
     UNDISTORT_TOLERANCE,
     distort_normalized,
@@ -51,6 +52,7 @@ __all__ = [
     "enu_from_geodetic",
     "enu_from_ned_pose",
     "enu_rotation",
+    "finite_1d",
     "geodesic_angle_deg",
     "geodesic_angle_rad",
     "geodetic_from_enu",

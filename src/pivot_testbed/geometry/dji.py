@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
+from pivot_testbed.geometry.arrays import finite_1d
 from pivot_testbed.geometry.frames import ENU_FROM_NED, make_pose
 from pivot_testbed.geometry.rotations import wrap_deg
 
@@ -34,15 +35,6 @@ FRD_FROM_CAM: FloatArray = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0
 
 _EULER_SEQUENCE = "ZYX"
 """Intrinsic yaw-pitch-roll sequence of DJI attitude (scipy's upper case = intrinsic)."""
-
-
-def _angles_1d(name: str, values: ArrayLike) -> FloatArray:
-    array = np.atleast_1d(np.asarray(values, dtype=np.float64))
-    if array.ndim != 1:
-        raise ValueError(f"{name} must be a scalar or a 1-D array, got shape {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name} has a non-finite value")
-    return array
 
 
 def enu_from_cam_rotation(yaw_deg: ArrayLike, pitch_deg: ArrayLike, roll_deg: ArrayLike) -> FloatArray:
@@ -57,7 +49,7 @@ def enu_from_cam_rotation(yaw_deg: ArrayLike, pitch_deg: ArrayLike, roll_deg: Ar
         (N, 3, 3) rotations `ENU_from_cam` (a scalar input gives N = 1; the inputs broadcast).
     """
     yaw, pitch, roll = np.broadcast_arrays(
-        _angles_1d("yaw_deg", yaw_deg), _angles_1d("pitch_deg", pitch_deg), _angles_1d("roll_deg", roll_deg)
+        finite_1d("yaw_deg", yaw_deg), finite_1d("pitch_deg", pitch_deg), finite_1d("roll_deg", roll_deg)
     )
     ned_from_frd = Rotation.from_euler(_EULER_SEQUENCE, np.stack([yaw, pitch, roll], axis=-1), degrees=True)
     return ENU_FROM_NED @ ned_from_frd.as_matrix() @ FRD_FROM_CAM

@@ -19,19 +19,12 @@ import numpy as np
 import pymap3d
 from numpy.typing import ArrayLike, NDArray
 
+from pivot_testbed.geometry.arrays import finite_1d
+
 if TYPE_CHECKING:
     from pivot_testbed.scene.model import GeodeticOrigin
 
 FloatArray = NDArray[np.float64]
-
-
-def _points_1d(name: str, values: ArrayLike) -> NDArray[np.float64]:
-    array = np.atleast_1d(np.asarray(values, dtype=np.float64))
-    if array.ndim != 1:
-        raise ValueError(f"{name} must be a scalar or a 1-D array, got shape {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name} has a non-finite value")
-    return array
 
 
 def enu_from_geodetic(
@@ -50,9 +43,9 @@ def enu_from_geodetic(
         inputs broadcast against each other.
     """
     lat, lon, height = np.broadcast_arrays(
-        _points_1d("latitude_deg", latitude_deg),
-        _points_1d("longitude_deg", longitude_deg),
-        _points_1d("height_m", height_m),
+        finite_1d("latitude_deg", latitude_deg),
+        finite_1d("longitude_deg", longitude_deg),
+        finite_1d("height_m", height_m),
     )
     east, north, up = pymap3d.geodetic2enu(
         lat, lon, height, origin.latitude_deg, origin.longitude_deg, origin.height_m, deg=True

@@ -1,0 +1,16 @@
+"""Input checks shared by the geometry functions."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+def finite_1d(name: str, values: ArrayLike) -> NDArray[np.float64]:
+    """`values` as a 1-D float64 array (a scalar becomes one element); an error names `name` otherwise."""
+    array = np.atleast_1d(np.asarray(values, dtype=np.float64))
+    if array.ndim != 1:
+        raise ValueError(f"{name} must be a scalar or a 1-D array, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} has a non-finite value")
+    return array
