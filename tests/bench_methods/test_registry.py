@@ -38,8 +38,9 @@ def test_options_reach_the_method_and_unknown_ones_are_refused() -> None:
 
 
 def test_unknown_method_names_the_known_ones() -> None:
-    with pytest.raises(ValueError, match=r"unknown method 'nerfacto': known methods are .*builtin"):
-        method_by_name("nerfacto")
+    with pytest.raises(ValueError, match=r"unknown method 'gaussian-magic': known methods are builtin, nerfacto"):
+        method_by_name("gaussian-magic")
+
 
 
 @pytest.mark.usefixtures("restore_registry")

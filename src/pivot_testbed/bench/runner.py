@@ -32,7 +32,7 @@ from pivot_testbed.bench.spec import Spec
 from pivot_testbed.distance.chamfer import ChamferParams, PoseSet, Variant, nearest_mean_distances
 from pivot_testbed.distance.scene_matrix import scene_translation_scale_m
 from pivot_testbed.export.api import ExportResult, export_scene
-from pivot_testbed.export.condition import ExportCondition, ExportOptions, Holdout, Roles
+from pivot_testbed.export.condition import ExportCondition, ExportOptions, Holdout, MixedModels, Roles
 from pivot_testbed.export.normalization import Normalization, compute_normalization
 from pivot_testbed.export.split import FrameSplit, PlannedFrame
 from pivot_testbed.fsutil import atomic_write_text
@@ -108,6 +108,9 @@ def export_options(plan: RunPlan, method: Method) -> ExportOptions:
             seed=plan.seed,
             max_frames=plan.spec.max_frames,
         ),
+        # what the method's reader needs: nerfstudio methods read per-frame camera models and images_<n>/
+        mixed_models=getattr(method, "mixed_models", MixedModels.ERROR),
+        downscales=tuple(getattr(method, "downscales", ())),
     )
 
 

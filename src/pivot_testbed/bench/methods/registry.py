@@ -8,6 +8,7 @@ from collections.abc import Callable
 from typing import Any
 
 from pivot_testbed.bench.methods.builtin import BuiltinMethod
+from pivot_testbed.bench.methods.nerfstudio import NERFSTUDIO_FACTORIES
 from pivot_testbed.bench.methods.protocol import Method
 
 MethodFactory = Callable[..., Method]
@@ -46,3 +47,5 @@ def method_by_name(name: str, **options: Any) -> Method:
 
 
 register_method(BuiltinMethod.name, BuiltinMethod.from_options)
+for _name, _factory in NERFSTUDIO_FACTORIES.items():
+    register_method(_name, _factory)
