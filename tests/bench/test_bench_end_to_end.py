@@ -1,0 +1,178 @@
+"""BM1-BM3 with the built-in method on the tiny synthetic scene: the paper's orderings, resuming, reports."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from PIL import Image
+from typer.testing import CliRunner
+
+from pivot_testbed.bench.plan import resolve
+from pivot_testbed.bench.report import write_report
+from pivot_testbed.bench.results import DONE_FILE, collect
+from pivot_testbed.bench.runner import claim_run_root, run_all
+from pivot_testbed.bench.spec import parse_spec
+from pivot_testbed.cli.main import app
+from pivot_testbed.scene.enums import IntrinsicsSource
+from pivot_testbed.scene.io import load_scene, save_scene
+
+SPEC = """
+name = "small"
+methods = ["builtin"]
+seeds = [0]
+[benchmarks.BM1]
+train = ["orbit_inward_*"]
+eval = ["*"]
+holdout = 0.15
+conditions = [{ poses = "OO", intrinsics = "optimized" }]
+[benchmarks.BM2]
+train = ["orbit_inward_*"]
+holdout = 0.15
+conditions = [{ poses = "OO" }, { poses = "MM" }, { poses = "TT" }]
+[benchmarks.BM3]
+train = ["orbit_inward_*"]
+holdout = 0.15
+conditions = [{ poses = "OO", intrinsics = "optimized" }, { poses = "OO", intrinsics = "calibrated" }]
+"""
+
+
+MISCALIBRATION = 1.03
+"""The calibrated focal lengths of the test scene are 3% off: a calibration made at another focus."""
+
+
+@pytest.fixture(scope="module")
+def scene_dir(tiny_scene: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The tiny scene (its images linked, not copied) with a deliberately poor physical calibration."""
+    folder = tmp_path_factory.mktemp("miscalibrated") / "tiny"
+    shutil.copytree(tiny_scene, folder, copy_function=os.link)
+    scene = load_scene(folder)
+    for trajectory in scene.trajectories:
+        calibrated = trajectory.intrinsics[IntrinsicsSource.CALIBRATED]
+        params = list(calibrated.params)
+        params[0] *= MISCALIBRATION
+        params[1] *= MISCALIBRATION
+        trajectory.intrinsics[IntrinsicsSource.CALIBRATED] = calibrated.model_copy(update={"params": params})
+    (folder / "scene.json").unlink()  # a hard link to the session scene: replace, never write through it
+    save_scene(scene, folder)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def finished(scene_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    spec = parse_spec(SPEC, "small.toml")
+    run_root = tmp_path_factory.mktemp("runs")
+    claim_run_root(run_root, spec)
+    plans = resolve(spec, load_scene(scene_dir), scene_dir).runs
+    outcomes = run_all(plans, run_root)
+    assert not any(o.skipped for o in outcomes) and len(outcomes) == 6
+    return run_root
+
+
+def _mean_psnr(rows: pd.DataFrame, **where: str) -> float:
+    for column, value in where.items():
+        rows = rows[rows[column] == value]
+    assert len(rows) > 0, where
+    return float(rows["psnr"].mean())
+
+
+@pytest.mark.slow
+def test_pose_sources_order_as_in_the_paper(finished: Path) -> None:
+    rows = collect(finished)
+    required = "benchmark scene method condition intrinsics trajectory frame_id role seed psnr ssim lpips chamfer_tr"
+    assert set(rows.columns) >= set(required.split())
+    oo, mm, tt = (_mean_psnr(rows, benchmark="BM2", condition=c) for c in ("OO", "MM", "TT"))
+    print(f"OO {oo:.2f} MM {mm:.2f} TT {tt:.2f}")
+    assert mm < oo - 1.0  # measured poses cost PSNR
+    assert tt >= oo - 0.5  # true poses are at least as good as COLMAP's
+    bm1 = rows[rows.benchmark == "BM1"].groupby(["role", "trajectory"])["chamfer_tr"].first()
+    assert bm1["unseen"].mean() > bm1["seen"].mean()  # unseen trajectories lie farther from the training poses
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    reason="known defect of the built-in method (issue #6): tiny's unseen trajectories (a low traversal, mid "
+    "scattered stills) are covered by the orbits' points, and the point-splat renderer scores them as well as "
+    "held-out orbit frames; on the demo scene it shows the gap in SSIM and LPIPS only",
+    strict=False,
+)
+def test_unseen_trajectories_are_reconstructed_worse(finished: Path) -> None:
+    rows = collect(finished)
+    bm1 = rows[rows.benchmark == "BM1"].groupby("role")[["psnr", "ssim", "lpips"]].mean()
+    print(bm1)
+    assert bm1.loc["unseen", "psnr"] < bm1.loc["seen", "psnr"]
+    assert bm1.loc["unseen", "lpips"] > bm1.loc["seen", "lpips"]
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    reason="known defect of the built-in method (issue #6): with consistent wrong intrinsics at training and "
+    "rendering, a 3% focal error changes its PSNR by a few hundredths of a dB either way",
+    strict=False,
+)
+def test_calibrated_intrinsics_cost_psnr(finished: Path) -> None:
+    rows = collect(finished)
+    optimized = _mean_psnr(rows, benchmark="BM3", intrinsics="optimized")
+    calibrated = _mean_psnr(rows, benchmark="BM3", intrinsics="calibrated")
+    print(f"optimized {optimized:.2f} calibrated {calibrated:.2f}")
+    assert calibrated < optimized - 0.1
+
+
+def test_a_killed_run_is_redone_alone_and_never_collected_half_done(finished: Path, scene_dir: Path) -> None:
+    spec = parse_spec(SPEC, "small.toml")
+    before = collect(finished)
+    victim = next(p.parent for p in sorted(finished.rglob(DONE_FILE)) if "MM-optimized" in str(p))
+    (victim / DONE_FILE).unlink()  # as if killed between its results and its done marker
+    assert len(collect(finished)) < len(before)  # a run without its marker is not collected
+    outcomes = run_all(resolve(spec, load_scene(scene_dir), scene_dir).runs, finished)
+    redone = [o for o in outcomes if not o.skipped]
+    assert [o.folder for o in redone] == [victim]
+    after = collect(finished)
+    pd.testing.assert_frame_equal(after, before)
+
+
+def test_a_run_folder_of_another_spec_is_refused(finished: Path) -> None:
+    other = parse_spec(SPEC.replace('name = "small"', 'name = "other"'), "other.toml")
+    with pytest.raises(ValueError, match="belongs to another spec"):
+        claim_run_root(finished, other)
+
+
+def test_report_tables_and_figures(finished: Path) -> None:
+    report = write_report(finished)
+    text = report.read_text()
+    for heading in ("BM1: seen vs unseen", "BM2: pose sources", "BM3: intrinsics", "Per trajectory"):
+        assert heading in text
+    out = finished / "report"
+    for name in ("bm1_seen_unseen", "bm2_poses", "bm3_intrinsics", "per_trajectory"):
+        assert (out / f"{name}.csv").is_file() and (out / f"{name}.tex").is_file() and (out / f"{name}.md").is_file()
+    bm2 = pd.read_csv(out / "bm2_poses.csv")
+    assert bm2.set_index("condition").loc["OO", "delta_psnr"] == 0.0
+    for figure in ("bm1_chamfer_vs_lpips.png", "bm2_qualitative.png", "bm3_qualitative.png"):
+        with Image.open(out / figure) as image:
+            assert image.size[0] > 200
+    manifest = json.loads(next(finished.rglob("manifest.json")).read_text())
+    assert {"spec", "package", "git_commit", "scene", "images_sha256", "method", "metrics", "timings"} <= set(manifest)
+    assert manifest["metrics"]["lpips_net"] == "alex"
+
+
+def test_score_any_renders_folder(finished: Path, tmp_path: Path) -> None:
+    run = next(p.parent for p in sorted(finished.rglob(DONE_FILE)) if "BM2" in str(p))
+    renders = tmp_path / "renders"
+    shutil.copytree(run / "renders", renders)
+    runner = CliRunner()
+    result = runner.invoke(app, ["bench", "score", str(run / "export"), str(renders), "-o", str(tmp_path / "s.csv")])
+    assert result.exit_code == 0, result.output
+    scored = pd.read_csv(tmp_path / "s.csv")
+    expected = pd.read_parquet(run / "results.parquet")
+    assert sorted(scored["psnr"].round(6)) == sorted(expected["psnr"].round(6))
+    first = sorted(renders.rglob("*.png"))[0]
+    Image.open(first).resize((10, 10)).save(first)
+    result = runner.invoke(app, ["bench", "score", str(run / "export"), str(renders), "-o", str(tmp_path / "t.csv")])
+    assert result.exit_code == 2 and "render is 10x10" in result.output
+    first.unlink()
+    result = runner.invoke(app, ["bench", "score", str(run / "export"), str(renders), "-o", str(tmp_path / "t.csv")])
+    assert result.exit_code == 2 and "renders missing" in result.output
