@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import io
+import os
 import pickle
 from pathlib import Path
 
@@ -30,7 +31,8 @@ def _package_weights() -> Path:
 
 class _Evil:
     def __reduce__(self) -> tuple[object, tuple[str]]:
-        return (print, ("pickle payload ran",))
+        # os.system, not print: Ray (imported by other tests) replaces builtins.print in the same session
+        return (os.system, ("echo pickle payload ran",))
 
 
 def test_cache_dir_follows_the_environment(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -63,7 +65,7 @@ def test_first_load_converts_to_npz_then_only_the_npz_is_read(cache: Path, monke
 
 
 def test_restricted_unpickler_refuses_other_globals(tmp_path: Path, cache: Path) -> None:
-    with pytest.raises(pickle.UnpicklingError, match=r"builtins\.print is not allowed"):
+    with pytest.raises(pickle.UnpicklingError, match=r"posix\.system is not allowed"):
         RestrictedUnpickler(io.BytesIO(pickle.dumps(_Evil()))).load()
     crafted = tmp_path / "alexnet.ckpt"
     crafted.write_bytes(pickle.dumps({"AlexNet_0": _Evil()}))
