@@ -42,7 +42,6 @@ def test_unknown_method_names_the_known_ones() -> None:
         method_by_name("gaussian-magic")
 
 
-
 @pytest.mark.usefixtures("restore_registry")
 def test_other_modules_register_methods() -> None:
     register_method("tiny", lambda **options: BuiltinMethod.from_options(dense=None, **options))

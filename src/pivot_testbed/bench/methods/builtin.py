@@ -8,9 +8,11 @@ points and worse renders, and views far from the training poses see surfaces not
 for.
 
 train: SIFT + matching + triangulation at the fixed poses (`sparse`), plane-sweep depth maps of every
-training image at the fixed poses, filtered for multi-view agreement and fused (`dense`), then one disc
-radius per point from the local point spacing; kept as `points.npz` / `points.ply` (`cloud`) with a
-`train.json` summary. render: z-buffered discs + push-pull hole filling (`splat`), one PNG per camera.
+training image at the fixed poses, filtered for multi-view agreement and fused (`dense`), one disc
+radius per point from the local point spacing, and the background colour by direction where the
+training images see past every point (`environment`); kept as `points.npz` / `points.ply` (`cloud`) with
+a `train.json` summary. render: z-buffered discs + push-pull hole filling + the background map
+(`splat`), one PNG per camera.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from PIL import Image
 
 from pivot_testbed.bench.methods.cloud import PointStage, TrainedCloud, load_cloud, save_cloud
 from pivot_testbed.bench.methods.dense import DenseOptions, dense_points
+from pivot_testbed.bench.methods.environment import EnvironmentOptions, learn_environment
 from pivot_testbed.bench.methods.protocol import EvalCamera
 from pivot_testbed.bench.methods.sparse import SparseOptions, SparsePoints, triangulate_fixed
 from pivot_testbed.bench.methods.splat import SplatCloud, SplatOptions, local_spacing, render_splats
@@ -38,7 +41,7 @@ from pivot_testbed.export.layout import IMAGES
 from pivot_testbed.fsutil import atomic_write_bytes, atomic_write_text
 
 TRAIN_SUMMARY = "train.json"
-IMPLEMENTATION_VERSION = 1
+IMPLEMENTATION_VERSION = 2
 """Bump when a change alters results, so earlier runs are not mistaken for current ones."""
 
 
@@ -50,6 +53,8 @@ class BuiltinSettings:
     dense: DenseOptions | None = field(default_factory=DenseOptions)
     """Plane-sweep densification; None renders the sparse COLMAP points alone."""
     splat: SplatOptions = field(default_factory=SplatOptions)
+    environment: EnvironmentOptions | None = field(default_factory=EnvironmentOptions)
+    """The background map by direction (sky, far terrain); None fills the background from the pyramid."""
     spacing_neighbours: int = 8
     """Neighbours whose median distance is a point's local spacing."""
     radius_scale: float = 1.0
@@ -126,6 +131,8 @@ class BuiltinMethod:
             values["dense"] = _options(DenseOptions, values["dense"], "dense")
         if "splat" in values:
             values["splat"] = _options(SplatOptions, values["splat"], "splat")
+        if values.get("environment") is not None:
+            values["environment"] = _options(EnvironmentOptions, values["environment"], "environment")
         return cls(BuiltinSettings(**values))
 
     def settings(self) -> dict[str, Any]:
@@ -151,7 +158,17 @@ class BuiltinMethod:
                 "seconds": time.perf_counter() - mark,
             }
         xyz, rgb, stage, error, track = _combine(sparse, dense_xyz, dense_rgb, support)
-        cloud = TrainedCloud(xyz, rgb, _radii(xyz, self.config), stage, error, track, _mean_colour(views))
+        environment = None
+        if self.config.environment is not None:
+            mark = time.perf_counter()
+            environment = learn_environment(views, xyz, self.config.environment)
+            summary["environment"] = {
+                "known_bins": int((environment.weight > 0).sum()),
+                "bins": int(environment.weight.size),
+                "seconds": time.perf_counter() - mark,
+            }
+        radius = _radii(xyz, self.config)
+        cloud = TrainedCloud(xyz, rgb, radius, stage, error, track, _mean_colour(views), environment)
         save_cloud(work_dir, cloud)
         summary["points"] = len(cloud)
         summary["train_s"] = time.perf_counter() - start
@@ -164,7 +181,12 @@ class BuiltinMethod:
         splats = SplatCloud(trained.xyz, trained.rgb, trained.radius)
         for camera in cameras:
             image = render_splats(
-                splats, camera.intrinsics, camera.world_from_cam, trained.background_rgb, self.config.splat
+                splats,
+                camera.intrinsics,
+                camera.world_from_cam,
+                trained.background_rgb,
+                self.config.splat,
+                trained.environment,
             )
             buffer = BytesIO()
             Image.fromarray(image).save(buffer, format="PNG")

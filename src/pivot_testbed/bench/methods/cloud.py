@@ -2,8 +2,9 @@
 
 `points.npz` holds everything rendering needs and what a reader may want to analyse (per point: position,
 colour, splat radius, reprojection error and track length for COLMAP points, fused depth samples for
-dense points, which stage made it) plus the background colour; `points.ply` is the same cloud for
-viewers (MeshLab, CloudCompare, `pivot view`). Positions are in the export's world (its units).
+dense points, which stage made it) plus the background: a mean colour and the map by direction;
+`points.ply` is the same cloud for viewers (MeshLab, CloudCompare, `pivot view`). Positions are in the
+export's world (its units).
 """
 
 from __future__ import annotations
@@ -12,10 +13,12 @@ import io
 from dataclasses import dataclass, field
 from enum import IntEnum
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
+from pivot_testbed.bench.methods.environment import EnvironmentMap
 from pivot_testbed.fsutil import atomic_write_bytes
 
 POINTS_NPZ = "points.npz"
@@ -48,6 +51,8 @@ class TrainedCloud:
     """(N,) images in the COLMAP track, or depth samples fused into a dense point."""
     background_rgb: NDArray[np.float32] = field(repr=False)
     """(3,) mean colour of the training images in [0, 1]: the image of a camera no point projects into."""
+    environment: EnvironmentMap | None = field(default=None, repr=False)
+    """The background by direction (sky, far terrain), or None when not learned."""
 
     def __post_init__(self) -> None:
         n = len(self.xyz)
@@ -70,17 +75,22 @@ class TrainedCloud:
 
 def save_cloud(folder: Path, cloud: TrainedCloud) -> None:
     """Write `points.npz` and `points.ply` into `folder` (atomically each)."""
+    arrays: dict[str, NDArray[Any]] = {
+        "xyz": cloud.xyz,
+        "rgb": cloud.rgb,
+        "radius": cloud.radius,
+        "stage": cloud.stage,
+        "error_px": cloud.error_px,
+        "track_length": cloud.track_length,
+        "background_rgb": cloud.background_rgb,
+    }
+    if cloud.environment is not None:
+        arrays["environment_rgb"] = cloud.environment.rgb
+        arrays["environment_weight"] = cloud.environment.weight
+        arrays["environment_cell_px"] = np.array(cloud.environment.cell_px)
     buffer = io.BytesIO()
-    np.savez_compressed(
-        buffer,
-        xyz=cloud.xyz,
-        rgb=cloud.rgb,
-        radius=cloud.radius,
-        stage=cloud.stage,
-        error_px=cloud.error_px,
-        track_length=cloud.track_length,
-        background_rgb=cloud.background_rgb,
-    )
+    # (cast: numpy's stubs type the keyword after `file` as allow_pickle, which numpy 1.26 lacks)
+    np.savez_compressed(buffer, **cast(dict[str, Any], arrays))
     atomic_write_bytes(folder / POINTS_NPZ, buffer.getvalue())
     atomic_write_bytes(folder / POINTS_PLY, _ply_bytes(cloud.xyz, cloud.rgb))
 
@@ -106,6 +116,13 @@ def load_cloud(folder: Path) -> TrainedCloud:
         raise FileNotFoundError(f"{path}: no trained points (run train with this work folder first)")
     try:
         with np.load(path, allow_pickle=False) as data:
+            environment = None
+            if "environment_rgb" in data:
+                environment = EnvironmentMap(
+                    rgb=np.asarray(data["environment_rgb"], np.float32),
+                    weight=np.asarray(data["environment_weight"], np.float32),
+                    cell_px=int(data["environment_cell_px"]),
+                )
             return TrainedCloud(
                 xyz=np.asarray(data["xyz"], np.float64),
                 rgb=np.asarray(data["rgb"], np.uint8),
@@ -114,6 +131,7 @@ def load_cloud(folder: Path) -> TrainedCloud:
                 error_px=np.asarray(data["error_px"], np.float64),
                 track_length=np.asarray(data["track_length"], np.int64),
                 background_rgb=np.asarray(data["background_rgb"], np.float32),
+                environment=environment,
             )
     except (KeyError, OSError, ValueError) as error:
         raise ValueError(f"{path}: not a trained point cloud ({error})") from None

@@ -6,7 +6,9 @@ few or misplaced. Each point is a disc of a world-space radius (from the local p
 on screen is `f * radius / z` pixels: near surfaces stay closed, far ones do not bloat. The nearest
 surface at a pixel wins (a z-buffer); discs of that surface blend with Gaussian weights, and discs lying
 more than a few radii behind it are hidden. What no disc covers (gaps, and the sky where no point
-projects) is filled by push-pull interpolation over an image pyramid, so every pixel gets a colour.
+projects) is filled by push-pull interpolation over an image pyramid, so every pixel gets a colour; given
+a background map (`environment`), whole empty cells take the learned background of their direction
+where the map knows it.
 
 Frames and units: points and poses are in one world (the export's normalized world; its length unit is
 whatever the export uses), `world_from_cam` has OpenCV camera axes, pixels follow COLMAP (projection by
@@ -25,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from pivot_testbed.bench.methods.environment import EnvironmentMap, empty_mask, environment_layer
 from pivot_testbed.geometry.camera import project
 from pivot_testbed.geometry.frames import invert_pose
 from pivot_testbed.scene.model import Intrinsics
@@ -234,8 +237,17 @@ def render_splats(
     world_from_cam: FloatArray,
     background: Float32Array,
     options: SplatOptions | None = None,
+    environment: EnvironmentMap | None = None,
 ) -> ImageArray:
-    """The image (H, W, 3) uint8 the camera sees: discs (`splat`) with every gap filled (`push_pull`)."""
+    """The image (H, W, 3) uint8 the camera sees: discs (`splat`) with every gap filled (`push_pull`).
+
+    With an `environment`, image cells no disc reaches show the background map where it knows the
+    direction (see `environment`), instead of the pyramid's extrapolation of nearby surfaces.
+    """
     colour, weight = splat(cloud, intrinsics, world_from_cam, options)
     filled = push_pull(colour, weight, background)
+    if environment is not None:
+        backdrop, known = environment_layer(environment, intrinsics, world_from_cam)
+        share = (empty_mask(weight, environment.cell_px) * np.clip(known, 0.0, 1.0))[..., None]
+        filled = filled + share * (backdrop - filled)
     return np.clip(np.rint(filled * 255.0), 0, 255).astype(np.uint8)
