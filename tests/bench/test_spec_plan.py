@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from pivot_testbed.bench.plan import resolve
-from pivot_testbed.bench.spec import load_spec, parse_spec, preset_spec
+from pivot_testbed.bench.spec import load_spec, parse_method_option, parse_spec, preset_spec
 from pivot_testbed.scene.enums import IntrinsicsSource, PoseSource
 from pivot_testbed.scene.example import example_scene
 
@@ -68,3 +68,35 @@ def test_bad_specs(text: str, message: str) -> None:
 def test_missing_spec_file() -> None:
     with pytest.raises(FileNotFoundError, match="no such spec file"):
         load_spec("nowhere.toml")
+
+
+def test_method_options_from_the_spec_and_the_command_line_reach_each_run() -> None:
+    spec = parse_spec(
+        """
+name = "opts"
+methods = ["builtin", "nerfacto"]
+[method_options.builtin]
+radius_scale = 0.8
+dense = { max_width_px = 160 }
+[benchmarks.BM2]
+train = ["orbit_inward_*"]
+conditions = [{ poses = "OO" }]
+""",
+        "opts.toml",
+    )
+    merged = spec.with_method_options(parse_method_option("builtin.dense.sources=2")).with_method_options(
+        parse_method_option("nerfacto.max_num_iterations=500")
+    )
+    assert merged.method_options == {
+        "builtin": {"radius_scale": 0.8, "dense": {"max_width_px": 160, "sources": 2}},
+        "nerfacto": {"max_num_iterations": 500},
+    }
+    runs = resolve(merged, example_scene(frames_per_trajectory=8), Path("unused")).runs
+    assert {r.method: r.method_options for r in runs} == merged.method_options
+    assert parse_method_option("nerfacto.camera_optimizer=SO3xR3") == {"nerfacto": {"camera_optimizer": "SO3xR3"}}
+
+
+@pytest.mark.parametrize("text", ["max_num_iterations=5", "nerfacto.=5", "nerfacto.max_num_iterations"])
+def test_malformed_method_options_are_refused(text: str) -> None:
+    with pytest.raises(ValueError, match="METHOD.KEY=VALUE"):
+        parse_method_option(text)

@@ -13,10 +13,12 @@ from pivot_testbed.export.condition import ExportFormat
 
 @pytest.fixture
 def restore_registry() -> Iterator[None]:
-    before = dict(registry._FACTORIES)
+    before, takes = dict(registry._FACTORIES), set(registry._TAKES_BENCHMARK)
     yield
     registry._FACTORIES.clear()
     registry._FACTORIES.update(before)
+    registry._TAKES_BENCHMARK.clear()
+    registry._TAKES_BENCHMARK.update(takes)
 
 
 def test_builtin_is_registered_and_reads_a_colmap_export() -> None:
@@ -51,3 +53,21 @@ def test_other_modules_register_methods() -> None:
         register_method("tiny", BuiltinMethod.from_options)
     register_method("tiny", BuiltinMethod.from_options, replace=True)
     assert method_by_name("tiny").settings()["dense"] is not None
+
+
+@pytest.mark.usefixtures("restore_registry")
+def test_the_benchmark_family_reaches_only_factories_that_take_it() -> None:
+    seen: list[str] = []
+
+    def family_aware(benchmark: str, **options: object) -> BuiltinMethod:
+        seen.append(benchmark)
+        return BuiltinMethod.from_options(**options)
+
+    register_method("aware", family_aware, takes_benchmark=True)
+    method_by_name("aware", benchmark="BM1", radius_scale=0.5)
+    assert seen == ["BM1"]
+    assert method_by_name("builtin", benchmark="BM1").settings() == method_by_name("builtin").settings()
+    # nerfstudio's methods take it: PIVOT v1's iterations per family unless given
+    assert method_by_name("nerfacto", benchmark="BM1").settings()["max_num_iterations"] == 60_000
+    assert method_by_name("splatfacto", benchmark="BM3").settings()["max_num_iterations"] == 30_000
+    assert method_by_name("nerfacto", benchmark="BM1", max_num_iterations=7).settings()["max_num_iterations"] == 7

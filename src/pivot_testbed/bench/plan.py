@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import fnmatch
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from pivot_testbed.bench.spec import BenchmarkSpec, ConditionSpec, Spec
 from pivot_testbed.scene.conditions import PoseCondition
@@ -25,6 +26,8 @@ class RunPlan:
     train: tuple[str, ...]
     eval: tuple[str, ...]
     spec: BenchmarkSpec
+    method_options: dict[str, Any] = field(default_factory=dict)
+    """The spec's options for this method (its factory's keyword arguments)."""
 
     @property
     def relative_dir(self) -> Path:
@@ -111,6 +114,7 @@ def resolve(spec: Spec, scene: Scene, scene_dir: Path, methods: list[str] | None
                             tuple(train),
                             tuple(evaluated),
                             benchmark,
+                            spec.method_options.get(method, {}),
                         )
                     )
     return ResolvedBenchmark(runs, notes)

@@ -154,7 +154,7 @@ def results_table(plan: RunPlan, scores: Sequence[FrameScore], distances: dict[s
 
 def run_one(plan: RunPlan, run_root: Path, normalization: Normalization, metric_settings: MetricSettings) -> RunOutcome:
     """Run (or skip, if finished with the same fingerprint) one unit of work."""
-    method = method_by_name(plan.method)
+    method = method_by_name(plan.method, benchmark=plan.benchmark, **plan.method_options)
     folder = run_root / plan.relative_dir
     expected = fingerprint(plan, method, metric_settings)
     if is_finished(folder, expected):

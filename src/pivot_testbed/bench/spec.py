@@ -5,6 +5,7 @@ from __future__ import annotations
 import tomllib
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
@@ -59,6 +60,8 @@ class Spec(_Model):
     methods: list[str] = Field(default_factory=lambda: ["builtin"], min_length=1)
     seeds: list[int] = Field(default_factory=lambda: [0], min_length=1)
     benchmarks: dict[str, BenchmarkSpec] = Field(min_length=1)
+    method_options: dict[str, dict[str, Any]] = Field(default_factory=dict)
+    """Options per method name, given to its factory: `[method_options.nerfacto] max_num_iterations = 500`."""
 
     def only(self, families: list[str]) -> Spec:
         missing = [f for f in families if f not in self.benchmarks]
@@ -67,6 +70,39 @@ class Spec(_Model):
                 f"spec {self.name!r} has no benchmark {', '.join(missing)} (it has {list(self.benchmarks)})"
             )
         return self.model_copy(update={"benchmarks": {f: self.benchmarks[f] for f in families}})
+
+    def with_method_options(self, overrides: dict[str, dict[str, Any]]) -> Spec:
+        """This spec with `overrides` merged into its method options (nested tables merged key by key)."""
+        merged = {name: dict(options) for name, options in self.method_options.items()}
+        for name, options in overrides.items():
+            merged[name] = _merge(merged.get(name, {}), options)
+        return self.model_copy(update={"method_options": merged})
+
+
+def _merge(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in update.items():
+        out[key] = _merge(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
+
+
+def parse_method_option(text: str) -> dict[str, dict[str, Any]]:
+    """`METHOD.KEY[.SUBKEY]=VALUE` (the VALUE a TOML value, else taken as a string) as a method-options table.
+
+    `nerfacto.max_num_iterations=500` -> {"nerfacto": {"max_num_iterations": 500}};
+    `builtin.dense.max_width_px=160` -> {"builtin": {"dense": {"max_width_px": 160}}}.
+    """
+    path, sep, raw = text.partition("=")
+    keys = path.strip().split(".")
+    if not sep or len(keys) < 2 or not all(k.strip() for k in keys):
+        raise ValueError(f"method option {text!r}: expected METHOD.KEY=VALUE, e.g. nerfacto.max_num_iterations=500")
+    try:
+        value: Any = tomllib.loads(f"value = {raw.strip()}")["value"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    for key in reversed(keys[1:]):
+        value = {key.strip(): value}
+    return {keys[0].strip(): value}
 
 
 def parse_spec(text: str, where: str) -> Spec:

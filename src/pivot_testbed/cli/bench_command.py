@@ -14,11 +14,12 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from pivot_testbed.bench.evaluate import score_renders
 from pivot_testbed.bench.methods.protocol import read_eval_cameras
+from pivot_testbed.bench.methods.registry import method_by_name
 from pivot_testbed.bench.plan import resolve
 from pivot_testbed.bench.report import write_report
 from pivot_testbed.bench.results import collect, write_table
 from pivot_testbed.bench.runner import RunOutcome, claim_run_root, run_all
-from pivot_testbed.bench.spec import load_spec
+from pivot_testbed.bench.spec import load_spec, parse_method_option
 from pivot_testbed.cli.errors import user_errors
 from pivot_testbed.metrics import ImageMetrics, MetricSettings
 from pivot_testbed.scene.io import load_scene, scene_file
@@ -29,6 +30,7 @@ console = Console()
 class Executor(StrEnum):
     LOCAL = "local"
     RAY = "ray"
+
 
 bench_app = typer.Typer(help="Run, score, collect and report the PIVOT benchmarks BM1-BM3.", no_args_is_help=True)
 
@@ -52,9 +54,19 @@ def run(
     address: Annotated[
         str, typer.Option(help="Ray cluster address for --executor ray: auto, HOST:PORT, or local (start one).")
     ] = "auto",
+    method_option: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--method-option",
+            help="METHOD.KEY=VALUE (a TOML value), merged into the spec's [method_options] (repeatable), "
+            "e.g. nerfacto.max_num_iterations=500.",
+        ),
+    ] = None,
 ) -> None:
     """Run every (benchmark, scene, condition, method, seed) of a spec; finished runs are not redone."""
     chosen = load_spec(spec)
+    for text in method_option or []:
+        chosen = chosen.with_method_options(parse_method_option(text))
     claim_run_root(out, chosen)
     plans = []
     for scene_dir in scene:
@@ -62,6 +74,8 @@ def run(
         for note in resolved.notes:
             console.print(f"[yellow]note:[/] {escape(note)}", highlight=False)
         plans.extend(resolved.runs)
+    for plan in {(p.method, p.benchmark): p for p in plans}.values():  # bad options fail here, not mid-run
+        method_by_name(plan.method, benchmark=plan.benchmark, **plan.method_options)
     with Progress(
         TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=console
     ) as bar:

@@ -1,5 +1,9 @@
 """Methods by name: `method_by_name("builtin")`. Registration is open, so other modules (the nerfstudio
 methods, a user's plugin) add theirs with `register_method` without this module knowing them.
+
+A factory registered with `takes_benchmark=True` also gets the benchmark family a run belongs to
+(`benchmark="BM1"`), for methods whose defaults differ per family (nerfstudio's iterations in PIVOT v1);
+the others are built the same way for every family.
 """
 
 from __future__ import annotations
@@ -15,10 +19,11 @@ MethodFactory = Callable[..., Method]
 """Builds a method from keyword options (e.g. `BuiltinMethod.from_options`)."""
 
 _FACTORIES: dict[str, MethodFactory] = {}
+_TAKES_BENCHMARK: set[str] = set()
 
 
-def register_method(name: str, factory: MethodFactory, replace: bool = False) -> None:
-    """Make `method_by_name(name, **options)` call `factory(**options)`.
+def register_method(name: str, factory: MethodFactory, replace: bool = False, takes_benchmark: bool = False) -> None:
+    """Make `method_by_name(name, **options)` call `factory(**options)` (plus `benchmark=` if `takes_benchmark`).
 
     Registering a taken name is an error unless `replace` (so two plugins cannot silently shadow each other).
     """
@@ -27,6 +32,9 @@ def register_method(name: str, factory: MethodFactory, replace: bool = False) ->
     if name in _FACTORIES and not replace:
         raise ValueError(f"method {name!r} is already registered (pass replace=True to override it)")
     _FACTORIES[name] = factory
+    _TAKES_BENCHMARK.discard(name)
+    if takes_benchmark:
+        _TAKES_BENCHMARK.add(name)
 
 
 def method_names() -> list[str]:
@@ -34,8 +42,9 @@ def method_names() -> list[str]:
     return sorted(_FACTORIES)
 
 
-def method_by_name(name: str, **options: Any) -> Method:
-    """A new instance of the method registered as `name`, configured by `options`.
+def method_by_name(name: str, benchmark: str | None = None, **options: Any) -> Method:
+    """A new instance of the method registered as `name`, configured by `options` (and `benchmark`, the run's
+    family, for a factory that takes it).
 
     Raises ValueError naming the known methods for an unknown name, and passes on the factory's error
     for an unknown or invalid option.
@@ -43,9 +52,11 @@ def method_by_name(name: str, **options: Any) -> Method:
     factory = _FACTORIES.get(name)
     if factory is None:
         raise ValueError(f"unknown method {name!r}: known methods are {', '.join(sorted(_FACTORIES))}")
+    if benchmark is not None and name in _TAKES_BENCHMARK:
+        return factory(benchmark=benchmark, **options)
     return factory(**options)
 
 
 register_method(BuiltinMethod.name, BuiltinMethod.from_options)
 for _name, _factory in NERFSTUDIO_FACTORIES.items():
-    register_method(_name, _factory)
+    register_method(_name, _factory, takes_benchmark=True)
