@@ -1,9 +1,15 @@
-"""Atomic file writes: a stage that is cut off leaves the previous file or none, never half of one."""
+"""Atomic writes: a stage that is cut off leaves the previous file or none, never half of one.
+
+Folders likewise (`staged_folder`): one is built in a hidden sibling `.<name>.*.partial` (removed on any
+exception), then renamed into place; with `overwrite`, an existing folder is moved aside first and
+removed only after the new one is in place.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -50,3 +56,33 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     with atomic_open(path, "wb", encoding=None) as handle:
         handle.write(data)
+
+
+def check_target(out: Path, overwrite: bool) -> None:
+    """Raise FileExistsError if `out` exists and `overwrite` is off, NotADirectoryError if it is a file."""
+    if out.exists() or out.is_symlink():
+        if not out.is_dir():
+            raise NotADirectoryError(f"{out}: exists and is not a folder")
+        if not overwrite:
+            raise FileExistsError(f"{out}: output folder exists (pass --overwrite to replace it)")
+
+
+@contextlib.contextmanager
+def staged_folder(out: Path, overwrite: bool) -> Iterator[Path]:
+    """Yield an empty temporary folder beside `out`; on a clean exit it becomes `out`."""
+    check_target(out, overwrite)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
+    try:
+        yield staging
+        check_target(out, overwrite)
+        if out.exists():
+            aside = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=out.parent))
+            os.replace(out, aside / out.name)
+            os.replace(staging, out)
+            shutil.rmtree(aside)
+        else:
+            os.replace(staging, out)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise

@@ -109,9 +109,10 @@ def scatter_figure(rows: pd.DataFrame, path: Path) -> None:
 
 
 def heatmap_figure(scene_dir: Path, path: Path) -> None:
-    """The scene's stored t / r / tr matrices of optimized poses."""
+    """The scene's stored t / r / tr matrices of optimized poses (this package's, not PIVOT v1's recorded ones)."""
     scene = load_scene(scene_dir)
-    matrices = [d for d in scene.distances if d.pose_source.value == "optimized"] or scene.distances
+    ours = [d for d in scene.distances if d.computed_by == "pivot_testbed"] or scene.distances
+    matrices = [d for d in ours if d.pose_source.value == "optimized"] or ours
     fig, axes = plt.subplots(1, len(matrices), figsize=(5.5 * len(matrices), 5), squeeze=False)
     for ax, record in zip(axes[0], matrices, strict=True):
         image = ax.imshow(np.array(record.values), cmap="viridis")

@@ -17,6 +17,7 @@ from pivot_testbed.cli import (
     calibrate,
     demo_command,
     export_command,
+    import_command,
     process_command,
     scene_commands,
     synth_command,
@@ -59,6 +60,7 @@ _register(app, "calibrate", calibrate.calibrate)
 _register(app, "demo", demo_command.demo)
 _register(app, "synth", synth_command.synth)
 _register(app, "view", view_command.view)
+_register(app, "import-v1", import_command.import_v1)
 app.add_typer(bench_command.bench_app, name="bench")
 
 

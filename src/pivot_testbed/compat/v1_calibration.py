@@ -102,6 +102,32 @@ def read_v1_calibration(path: str | os.PathLike[str]) -> Intrinsics:
     fx, fy, cx, cy = (_number(source, data, key) for key in ("fx", "fy", "cx", "cy"))
     distortion = {key: _number(source, data, key) for key in V1_CAMERA_TYPES[camera_type]}
     rms_px = _number(source, data, "RMS")
+    try:
+        return intrinsics_from_v1(camera_type, width, height, (fx, fy, cx, cy), distortion, rms_px)
+    except ValueError as error:
+        raise V1CalibrationError(f"{source}: {error}") from error
+
+
+def intrinsics_from_v1(
+    camera_type: str,
+    width: int,
+    height: int,
+    pinhole_opencv: tuple[float, float, float, float],
+    distortion: Mapping[str, float],
+    rms_px: float | None = None,
+) -> Intrinsics:
+    """Calibrated `Intrinsics` from v1 calibration values (the mapping described in the module docstring).
+
+    `pinhole_opencv` is fx fy cx cy with the principal point in OpenCV's convention (as v1 stores it);
+    `distortion` holds the keys `V1_CAMERA_TYPES[camera_type]` lists. Raises ValueError for an unknown
+    camera type, a missing distortion key or values `Intrinsics` rejects.
+    """
+    if camera_type not in V1_CAMERA_TYPES:
+        raise ValueError(f"camera type {camera_type!r}; expected one of {', '.join(V1_CAMERA_TYPES)}")
+    missing = [key for key in V1_CAMERA_TYPES[camera_type] if key not in distortion]
+    if missing:
+        raise ValueError(f"{camera_type} calibration lacks distortion key(s) {', '.join(missing)}")
+    fx, fy, cx, cy = pinhole_opencv
     pinhole = [fx, fy, cx + PIXEL_CENTRE_OFFSET, cy + PIXEL_CENTRE_OFFSET]
     if camera_type == "OPENCV_FISHEYE":
         model = CameraModel.OPENCV_FISHEYE
@@ -112,12 +138,9 @@ def read_v1_calibration(path: str | os.PathLike[str]) -> Intrinsics:
     else:
         model = CameraModel.FULL_OPENCV
         params = pinhole + [distortion[k] for k in ("k1", "k2", "p1", "p2", "k3")] + [0.0, 0.0, 0.0]
-    try:
-        return Intrinsics(
-            model=model, width=width, height=height, params=params, source=IntrinsicsSource.CALIBRATED, rms_px=rms_px
-        )
-    except ValueError as error:
-        raise V1CalibrationError(f"{source}: {error}") from error
+    return Intrinsics(
+        model=model, width=width, height=height, params=params, source=IntrinsicsSource.CALIBRATED, rms_px=rms_px
+    )
 
 
 def _v1_fields(intrinsics: Intrinsics) -> tuple[str, dict[str, float]]:

@@ -35,8 +35,8 @@ from pivot_testbed.export.manifest import SceneReference, manifest_document
 from pivot_testbed.export.nerfstudio import CameraModelPlan, plan_camera_models, transforms_document
 from pivot_testbed.export.normalization import Normalization, compute_normalization
 from pivot_testbed.export.split import FrameSplit, SplitPlan, plan_split
-from pivot_testbed.export.staging import check_target, staged_folder
 from pivot_testbed.export.undistort import Undistortion, undistort_image, undistortion_for
+from pivot_testbed.fsutil import check_target, staged_folder
 from pivot_testbed.scene.enums import CameraModel
 from pivot_testbed.scene.io import load_scene, scene_file
 from pivot_testbed.scene.model import Scene

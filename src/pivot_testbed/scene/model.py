@@ -369,6 +369,10 @@ class DistanceMatrix(_Model):
     """values[i][j] = D(rows[i] -> columns[j])."""
     skipped: dict[str, str] = Field(default_factory=dict)
     """Trajectories left out of the matrix, with the reason (e.g. no registered frame)."""
+    computed_by: Literal["pivot_testbed", "pivot_v1"] = "pivot_testbed"
+    """Who computed the values: this package (`pivot_testbed.distance`), or PIVOT v1 (`pivot_v1`: the
+    numbers of an imported v1 `scene_data.json`, kept as recorded there, rounded to 3 decimals; the
+    parameters are v1's defaults, which v1 does not record)."""
 
 
 class Trajectory(_Model):

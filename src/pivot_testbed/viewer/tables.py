@@ -125,15 +125,16 @@ def _computed_distances(scene: Scene) -> SceneDistances:
 def distance_matrices(scene: Scene) -> tuple[dict[Variant, DistanceMatrix], str | None]:
     """The directed Chamfer matrix of every variant, and why some are missing (None if none is).
 
-    A stored matrix is used as stored (optimized poses preferred). Variants the scene does not store are
-    computed, all at once, with the defaults of `pivot distance` (k = 1, the scene's s_t, s_r = 180 deg)
-    on optimized poses; when no frame is registered, on measured poses with s_t = the AABB diagonal of
-    the measured centres. Each record names the source and parameters it used.
+    A stored matrix is used as stored (this package's before PIVOT v1's recorded ones, optimized poses
+    preferred). Variants the scene does not store are computed, all at once, with the defaults of
+    `pivot distance` (k = 1, the scene's s_t, s_r = 180 deg) on optimized poses; when no frame is
+    registered, on measured poses with s_t = the AABB diagonal of the measured centres. Each record
+    names the source and parameters it used.
     """
     matrices: dict[Variant, DistanceMatrix] = {}
     for variant in Variant:
         stored = [m for m in scene.distances if m.variant == variant.value]
-        stored.sort(key=lambda m: m.pose_source is not PoseSource.OPTIMIZED)
+        stored.sort(key=lambda m: (m.computed_by != "pivot_testbed", m.pose_source is not PoseSource.OPTIMIZED))
         if stored:
             matrices[variant] = stored[0]
     if len(matrices) == len(Variant):
