@@ -30,6 +30,11 @@ train = ["orbit_inward_*"]
 eval = ["*"]
 holdout = 0.15
 conditions = [{ poses = "OO", intrinsics = "optimized" }]
+[benchmarks.BM1_high]
+train = ["orbit_inward_high"]
+eval = ["*"]
+holdout = 0.15
+conditions = [{ poses = "OO", intrinsics = "optimized" }]
 [benchmarks.BM2]
 train = ["orbit_inward_*"]
 holdout = 0.15
@@ -69,7 +74,7 @@ def finished(scene_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     claim_run_root(run_root, spec)
     plans = resolve(spec, load_scene(scene_dir), scene_dir).runs
     outcomes = run_all(plans, run_root)
-    assert not any(o.skipped for o in outcomes) and len(outcomes) == 6
+    assert not any(o.skipped for o in outcomes) and len(outcomes) == 7
     return run_root
 
 
@@ -94,26 +99,18 @@ def test_pose_sources_order_as_in_the_paper(finished: Path) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="known defect of the built-in method (issue #6): tiny's unseen trajectories (a low traversal, mid "
-    "scattered stills) are covered by the orbits' points, and the point-splat renderer scores them as well as "
-    "held-out orbit frames; on the demo scene it shows the gap in SSIM and LPIPS only",
-    strict=False,
-)
 def test_unseen_trajectories_are_reconstructed_worse(finished: Path) -> None:
+    """On BM1_high: tiny has only four trajectories, and training on both orbits leaves its mid scattered stills
+    inside the orbits' coverage (their Chamfer distance is the seen frames'); the high orbit alone leaves the
+    mid orbit, the low traversal and the stills unseen, as BM1's split does on a full scene."""
     rows = collect(finished)
-    bm1 = rows[rows.benchmark == "BM1"].groupby("role")[["psnr", "ssim", "lpips"]].mean()
+    bm1 = rows[rows.benchmark == "BM1_high"].groupby("role")[["psnr", "ssim", "lpips"]].mean()
     print(bm1)
-    assert bm1.loc["unseen", "psnr"] < bm1.loc["seen", "psnr"]
+    assert bm1.loc["unseen", "psnr"] < bm1.loc["seen", "psnr"] - 1.0
     assert bm1.loc["unseen", "lpips"] > bm1.loc["seen", "lpips"]
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="known defect of the built-in method (issue #6): with consistent wrong intrinsics at training and "
-    "rendering, a 3% focal error changes its PSNR by a few hundredths of a dB either way",
-    strict=False,
-)
 def test_calibrated_intrinsics_cost_psnr(finished: Path) -> None:
     rows = collect(finished)
     optimized = _mean_psnr(rows, benchmark="BM3", intrinsics="optimized")
@@ -176,3 +173,23 @@ def test_score_any_renders_folder(finished: Path, tmp_path: Path) -> None:
     first.unlink()
     result = runner.invoke(app, ["bench", "score", str(run / "export"), str(renders), "-o", str(tmp_path / "t.csv")])
     assert result.exit_code == 2 and "renders missing" in result.output
+
+
+def test_bad_method_options_fail_before_any_run(scene_dir: Path, tmp_path: Path) -> None:
+    out = tmp_path / "runs"
+    result = CliRunner().invoke(
+        app,
+        [
+            "bench",
+            "run",
+            "BM2",
+            "--scene",
+            str(scene_dir),
+            "--out",
+            str(out),
+            "--method-option",
+            "builtin.iterations=3",
+        ],
+    )
+    assert result.exit_code == 2, result.output
+    assert "unknown builtin options ['iterations']" in result.output and not out.exists()

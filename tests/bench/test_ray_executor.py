@@ -77,7 +77,9 @@ def _run_one_workers() -> list[int]:
 
 
 @pytest.mark.slow
-def test_ray_results_equal_local_after_a_worker_is_killed(ray_cluster: str, tiny_scene: Path, tmp_path: Path) -> None:
+def test_ray_results_equal_local_after_a_worker_is_killed(
+    ray_cluster: str, tiny_scene: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     plans = resolve(parse_spec(SPEC, "ray.toml"), load_scene(tiny_scene), tiny_scene).runs
     killed: list[int] = []
 
@@ -98,6 +100,7 @@ def test_ray_results_equal_local_after_a_worker_is_killed(ray_cluster: str, tiny
     assert killed, "no Ray worker was seen running a benchmark"
     assert len(outcomes) == len(plans) and not any(o.skipped for o in outcomes)
 
+    monkeypatch.setenv("PIVOT_CACHE_DIR", str(tmp_path / "local-cache"))  # features matched afresh, not Ray's
     run_all(plans, tmp_path / "local")
     on_ray, local = collect(tmp_path / "ray"), collect(tmp_path / "local")
     pd.testing.assert_frame_equal(on_ray, local)

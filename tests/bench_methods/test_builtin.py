@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pycolmap
@@ -11,7 +13,11 @@ import pytest
 from PIL import Image
 
 from pivot_testbed.bench.methods import BuiltinMethod, EvalCamera, read_eval_cameras
+from pivot_testbed.bench.methods.builtin import TRAIN_SUMMARY
 from pivot_testbed.bench.methods.cloud import PointStage, load_cloud
+from pivot_testbed.bench.methods.sparse import SparseOptions, matching_key
+from pivot_testbed.bench.methods.training_views import read_model
+from pivot_testbed.export.layout import IMAGES
 from pivot_testbed.metrics import psnr
 from pivot_testbed.scene.points import read_points_ply
 from tests.bench_methods.conftest import TrainedRun
@@ -92,13 +98,41 @@ def test_wrong_training_poses_give_fewer_points_and_worse_renders(
     assert _mean_psnr(perturbed_run, "seen") < _mean_psnr(clean_run, "seen") - 2.0
 
 
-def test_same_seed_same_bytes(clean_run: TrainedRun, tmp_path: Path) -> None:
+def _sparse_summary(work: Path) -> dict[str, Any]:
+    return dict(json.loads((work / TRAIN_SUMMARY).read_text())["sparse"])
+
+
+def test_same_seed_same_bytes_computed_afresh_or_from_the_cache(
+    clean_run: TrainedRun, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("PIVOT_CACHE_DIR", str(tmp_path / "cache"))  # an empty cache: features computed again
     method = BuiltinMethod()
-    method.train(clean_run.export, tmp_path / "work", seed=0)
-    method.render(clean_run.export, tmp_path / "work", clean_run.cameras, tmp_path / "renders")
-    for camera in clean_run.cameras:
-        again = (tmp_path / "renders" / f"{camera.id}.png").read_bytes()
-        assert again == (clean_run.renders / f"{camera.id}.png").read_bytes(), camera.id
+    for work in ("fresh", "cached"):
+        method.train(clean_run.export, tmp_path / work, seed=0)
+        method.render(clean_run.export, tmp_path / work, clean_run.cameras, tmp_path / work / "renders")
+        for camera in clean_run.cameras:
+            again = (tmp_path / work / "renders" / f"{camera.id}.png").read_bytes()
+            assert again == (clean_run.renders / f"{camera.id}.png").read_bytes(), (work, camera.id)
+    assert _sparse_summary(tmp_path / "fresh")["cache"] == "stored"
+    assert _sparse_summary(tmp_path / "cached")["cache"] == "hit"
+    assert _sparse_summary(tmp_path / "cached")["features_s"] == 0.0
+
+
+def test_the_cache_key_follows_images_cameras_options_and_seed(clean_run: TrainedRun, tmp_path: Path) -> None:
+    model = read_model(clean_run.export)
+    images = clean_run.export / IMAGES
+    key = matching_key(model, images, SparseOptions(), seed=0)
+    assert matching_key(model, images, SparseOptions(max_reprojection_error_px=2.0), seed=0) == key  # triangulation
+    assert matching_key(model, images, SparseOptions(max_num_features=1024), seed=0) != key
+    assert matching_key(model, images, SparseOptions(), seed=1) != key
+    camera = next(iter(model.cameras.values()))
+    camera.params = camera.params * 1.01  # other intrinsics: other verified geometries
+    assert matching_key(model, images, SparseOptions(), seed=0) != key
+    shutil.copytree(images, tmp_path / "images")
+    first = sorted((tmp_path / "images").iterdir())[0]
+    first.write_bytes(first.read_bytes() + b"\0")  # another image
+    camera.params = camera.params / 1.01
+    assert matching_key(model, tmp_path / "images", SparseOptions(), seed=0) != key
 
 
 def test_an_export_with_nothing_to_reconstruct_still_renders(example_export: Path, tmp_path: Path) -> None:

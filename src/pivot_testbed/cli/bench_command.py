@@ -67,7 +67,6 @@ def run(
     chosen = load_spec(spec)
     for text in method_option or []:
         chosen = chosen.with_method_options(parse_method_option(text))
-    claim_run_root(out, chosen)
     plans = []
     for scene_dir in scene:
         resolved = resolve(chosen, load_scene(scene_dir), scene_file(scene_dir).parent, method)
@@ -76,6 +75,7 @@ def run(
         plans.extend(resolved.runs)
     for plan in {(p.method, p.benchmark): p for p in plans}.values():  # bad options fail here, not mid-run
         method_by_name(plan.method, benchmark=plan.benchmark, **plan.method_options)
+    claim_run_root(out, chosen)
     with Progress(
         TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=console
     ) as bar:

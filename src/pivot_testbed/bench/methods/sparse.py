@@ -12,10 +12,22 @@ Matching: exhaustive for small sets; otherwise sequential in capture order (COLM
 and exported names are `<trajectory>__<index>`, so within a trajectory that is capture order) plus
 spatial neighbours from the fixed camera centres (written as Cartesian position priors), which also links
 trajectories.
+
+Cache: features and verified matches depend only on the training images, their cameras, the options and
+the seed, plus the camera centres when spatial matching picks the pairs. A benchmark suite trains on
+the same images under several conditions (BM2's pose sources share images and intrinsics; exhaustive
+matching ignores the poses), so the database after matching is kept in
+`<cache>/builtin-sparse/<key>.db` (`$PIVOT_CACHE_DIR`) and copied back when a run has the same key.
+Extraction and matching are deterministic for a seed, so a copy is what the run would have computed.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
+import os
+import shutil
+import tempfile
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -26,6 +38,17 @@ import pycolmap
 from numpy.typing import NDArray
 
 from pivot_testbed.geometry.frames import invert_pose
+from pivot_testbed.metrics.weights import cache_dir
+
+CACHE_SUBDIR = "builtin-sparse"
+MATCHING_OPTIONS = (
+    "max_num_features",
+    "peak_threshold",
+    "exhaustive_max_images",
+    "sequential_overlap",
+    "spatial_neighbours",
+)
+"""The `SparseOptions` fields that change the database after matching (the rest act on triangulation)."""
 
 
 @dataclass(frozen=True)
@@ -37,8 +60,9 @@ class SparseOptions:
     peak_threshold: float = 0.004
     """SIFT detection threshold (COLMAP's default is 0.0067); lower finds more features on low-contrast
     texture, which aerial ground often is."""
-    exhaustive_max_images: int = 40
-    """Match every pair up to this many training images; beyond, sequential + spatial."""
+    exhaustive_max_images: int = 80
+    """Match every pair up to this many training images; beyond, sequential + spatial. Exhaustive pairs do
+    not depend on the poses, so every pose condition of a benchmark reuses one matching (the cache)."""
     sequential_overlap: int = 10
     """Neighbours in capture order matched with each image (sequential matching)."""
     spatial_neighbours: int = 12
@@ -50,6 +74,8 @@ class SparseOptions:
     as trustworthy as longer tracks and double the points of sparse captures)."""
     max_reprojection_error_px: float = 4.0
     """Points whose track reprojects worse than this after refinement are removed (COLMAP's default)."""
+    cache: bool = True
+    """Reuse the features and matches of an earlier run with the same key (see the module docstring)."""
 
     def __post_init__(self) -> None:
         if self.max_num_features < 64 or self.exhaustive_max_images < 2:
@@ -135,6 +161,71 @@ def _match(path: Path, model: pycolmap.Reconstruction, options: SparseOptions, s
     return "sequential+spatial"
 
 
+def _centres(model: pycolmap.Reconstruction) -> dict[int, list[float]]:
+    return {i: model.images[i].projection_center().tolist() for i in sorted(model.images)}
+
+
+def matching_key(model: pycolmap.Reconstruction, image_dir: Path, options: SparseOptions, seed: int) -> str:
+    """What the database after matching depends on: images (bytes), cameras, options, seed, pycolmap, and
+    the camera centres when spatial matching uses them."""
+    images = []
+    for image_id in sorted(model.images):
+        image = model.images[image_id]
+        digest = hashlib.sha256((image_dir / image.name).read_bytes()).hexdigest()
+        images.append([image_id, image.name, image.camera_id, digest])
+    cameras = [
+        [i, c.model.name, c.width, c.height, c.params.tolist(), c.has_prior_focal_length]
+        for i, c in sorted(model.cameras.items())
+    ]
+    relevant = {name: getattr(options, name) for name in MATCHING_OPTIONS}
+    document: dict[str, Any] = {
+        "pycolmap": pycolmap.__version__,
+        "images": images,
+        "cameras": cameras,
+        "options": relevant,
+        "seed": seed,
+    }
+    if model.num_images() > options.exhaustive_max_images:
+        document["centres"] = _centres(model)
+    return hashlib.sha256(json.dumps(document, sort_keys=True).encode()).hexdigest()
+
+
+def _store_in_cache(database: Path, cached: Path) -> None:
+    """Copy `database` to `cached` atomically (two runs may store the same key at once: either copy wins)."""
+    cached.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(prefix=f".{cached.name}.", dir=cached.parent)
+    os.close(handle)
+    try:
+        shutil.copyfile(database, temporary)
+        os.replace(temporary, cached)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def _features_and_matches(
+    database: Path, model: pycolmap.Reconstruction, image_dir: Path, options: SparseOptions, seed: int
+) -> dict[str, Any]:
+    """Fill `database` with SIFT features and verified matches; returns timings and the plan."""
+    start = time.perf_counter()
+    _prepare_database(database, model)
+    extraction = pycolmap.FeatureExtractionOptions()
+    extraction.sift.max_num_features = options.max_num_features
+    extraction.sift.peak_threshold = options.peak_threshold
+    names = [model.images[i].name for i in sorted(model.images)]
+    pycolmap.extract_features(
+        str(database),
+        str(image_dir),
+        image_names=names,
+        extraction_options=extraction,
+        device=pycolmap.Device.cpu,
+    )
+    features_s = time.perf_counter() - start
+    mark = time.perf_counter()
+    plan = _match(database, model, options, seed)
+    return {"matching": plan, "features_s": features_s, "matching_s": time.perf_counter() - mark}
+
+
 def _triangulation_options(options: SparseOptions, seed: int) -> pycolmap.IncrementalPipelineOptions:
     pipeline = pycolmap.IncrementalPipelineOptions()
     pipeline.random_seed = seed
@@ -160,24 +251,18 @@ def triangulate_fixed(
     pycolmap.set_random_seed(seed)
     work_dir.mkdir(parents=True, exist_ok=True)
     database = work_dir / "database.db"
-    timings: dict[str, float] = {}
-    start = time.perf_counter()
-    _prepare_database(database, model)
-    extraction = pycolmap.FeatureExtractionOptions()
-    extraction.sift.max_num_features = options.max_num_features
-    extraction.sift.peak_threshold = options.peak_threshold
-    names = [model.images[i].name for i in sorted(model.images)]
-    pycolmap.extract_features(
-        str(database),
-        str(image_dir),
-        image_names=names,
-        extraction_options=extraction,
-        device=pycolmap.Device.cpu,
+    cached = (
+        cache_dir() / CACHE_SUBDIR / f"{matching_key(model, image_dir, options, seed)}.db" if options.cache else None
     )
-    timings["features_s"] = time.perf_counter() - start
-    mark = time.perf_counter()
-    plan = _match(database, model, options, seed)
-    timings["matching_s"] = time.perf_counter() - mark
+    if cached is not None and cached.is_file():
+        shutil.copyfile(cached, database)
+        plan = "exhaustive" if model.num_images() <= options.exhaustive_max_images else "sequential+spatial"
+        timings: dict[str, Any] = {"matching": plan, "features_s": 0.0, "matching_s": 0.0, "cache": "hit"}
+    else:
+        timings = _features_and_matches(database, model, image_dir, options, seed)
+        if cached is not None:
+            _store_in_cache(database, cached)
+            timings["cache"] = "stored"
     mark = time.perf_counter()
     output = work_dir / "sparse"
     output.mkdir(exist_ok=True)
@@ -202,7 +287,6 @@ def triangulate_fixed(
         "images": model.num_images(),
         "keypoints": int(keypoints),
         "verified_pairs": int(pairs),
-        "matching": plan,
         "points": len(points),
         "options": asdict(options),
         **timings,
