@@ -22,7 +22,8 @@ lint: venv
 typecheck: venv
 	$(BIN)/mypy
 
-pytest: venv
+# The nerfstudio smoke tests need their environment: built here unless PIVOT_SKIP_NERFSTUDIO=1 skips them.
+pytest: venv $(if $(filter 1,$(PIVOT_SKIP_NERFSTUDIO)),,nerfstudio-env)
 	$(BIN)/pytest
 
 test: lint typecheck pytest

@@ -201,27 +201,3 @@ def test_mixed_models_undistort_gives_one_pinhole_file_and_keeps_the_captures(
             assert frame.captured_image is None
     assert manifest["images"]["written"] == len(result.frames)
     assert manifest["images"]["linked"] == sum(f.split.is_eval for f in result.frames)
-
-
-def test_stock_nerfstudio_dataparser_reads_the_export(tmp_path: Path, scene_dir: Path) -> None:
-    """Needs nerfstudio (its own environment, a later issue): skipped where it cannot be imported."""
-    try:
-        from nerfstudio.data.dataparsers.nerfstudio_dataparser import NerfstudioDataParserConfig
-    except Exception as error:  # nerfstudio missing, or failing at import (torchvision), is a skip
-        pytest.skip(f"nerfstudio is not importable here: {error}")
-    out = tmp_path / "out"
-    _export(scene_dir, out, "OM")
-    config = NerfstudioDataParserConfig(
-        data=out, orientation_method="none", center_method="none", auto_scale_poses=False, downscale_factor=1
-    )
-    outputs = config.setup().get_dataparser_outputs(split="train")
-    transforms = read_json(out / "transforms.json")
-    train = sorted(
-        (e for e in transforms["frames"] if e["file_path"] in transforms["train_filenames"]),
-        key=lambda e: e["file_path"],
-    )
-    c2w = outputs.cameras.camera_to_worlds.numpy()
-    np.testing.assert_allclose(c2w, np.asarray([e["transform_matrix"] for e in train])[:, :3], atol=1e-6)
-    assert outputs.dataparser_scale == pytest.approx(1.0)
-    points = outputs.metadata["points3D_xyz"].numpy()
-    np.testing.assert_allclose(points, read_points_ply(out / "sparse_pc.ply").positions_m, atol=1e-5)

@@ -19,24 +19,30 @@ import pytest
 
 from pivot_testbed.bench.methods.nerfstudio import subprocess_environment
 from pivot_testbed.bench.methods.protocol import read_eval_cameras
+from pivot_testbed.export import ExportCondition, ExportFormat, ExportOptions, export_scene
 from pivot_testbed.export.nerfstudio import nerfstudio_camera
 from pivot_testbed.geometry.frames import opengl_from_opencv_pose
+from pivot_testbed.scene.example import example_scene
 from pivot_testbed.scene.points import read_points_ply
-from tests.nerfstudio.conftest import DOWNSCALE
+from tests.export.scenes import write_scene
+from tests.nerfstudio.conftest import DOWNSCALE, SHRINK, small_scene
 
 NERFSTUDIO_TYPE = {"PINHOLE": "PERSPECTIVE", "OPENCV": "PERSPECTIVE", "OPENCV_FISHEYE": "FISHEYE"}
 DISTORTION = ("k1", "k2", "k3", "k4", "p1", "p2")
 
 
-@pytest.fixture(scope="module")
-def described(ns_env: Path, tiny_export: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    out = tmp_path_factory.mktemp("describe") / "cameras.json"
-    command = [str(ns_env / "bin/python"), "-m", "pivot_nerfstudio.describe", str(tiny_export), "--out", str(out)]
-    command += ["--downscale-factor", str(DOWNSCALE)]
+def _describe(ns_env: Path, export: Path, out: Path, *options: str) -> dict[str, Any]:
+    command = [str(ns_env / "bin/python"), "-m", "pivot_nerfstudio.describe", str(export), "--out", str(out), *options]
     done = subprocess.run(command, capture_output=True, text=True, env=subprocess_environment(), check=False)
     assert done.returncode == 0, done.stderr[-3000:]
     document: dict[str, Any] = json.loads(out.read_text())
     return document
+
+
+@pytest.fixture(scope="module")
+def described(ns_env: Path, tiny_export: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    out = tmp_path_factory.mktemp("describe") / "cameras.json"
+    return _describe(ns_env, tiny_export, out, "--downscale-factor", str(DOWNSCALE))
 
 
 def _expected(frames: list[dict[str, Any]], factor: int) -> dict[str, Any]:
@@ -99,3 +105,21 @@ def test_renderer_builds_the_evaluation_cameras(described: dict[str, Any], tiny_
     by_path = {f["file_path"]: f for f in transforms["frames"]}
     val = {f["pivot_frame_id"]: f for f in (by_path[name] for name in transforms["val_filenames"])}
     _assert_cameras(rendered["cameras"], _expected([val[c.id] for c in cameras], 1))
+
+
+def test_stock_nerfstudio_dataparser_reads_a_single_model_export(ns_env: Path, tmp_path: Path) -> None:
+    """`ns-train ... nerfstudio-data --orientation-method none --center-method none --auto-scale-poses False
+    --load-3D-points True` on an export with one camera model reads our poses, train list and points as written."""
+    scene = write_scene(tmp_path / "scene", small_scene(example_scene(frames_per_trajectory=6), SHRINK))
+    options = ExportOptions(format=ExportFormat.NERFSTUDIO, condition=ExportCondition.parse("OM", "optimized"))
+    export = export_scene(scene, tmp_path / "export", options).out
+    train = _describe(ns_env, export, tmp_path / "stock.json", "--dataparser", "nerfstudio-data")["splits"]["train"]
+    transforms = json.loads((export / "transforms.json").read_text())
+    shared = {
+        k: v for k, v in transforms.items() if k in {"camera_model", "fl_x", "fl_y", "cx", "cy", "w", "h", *DISTORTION}
+    }
+    by_path = {f["file_path"]: {**shared, **f} for f in transforms["frames"]}  # file-level fields, frame overrides
+    assert train["image_filenames"] == transforms["train_filenames"]
+    _assert_cameras(train["cameras"], _expected([by_path[name] for name in transforms["train_filenames"]], 1))
+    assert train["dataparser_scale"] == 1.0
+    assert train["points"] == len(read_points_ply(export / transforms["ply_file_path"]).positions_m)

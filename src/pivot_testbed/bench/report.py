@@ -21,7 +21,9 @@ from PIL import Image
 
 from pivot_testbed.bench.evaluate import RENDER_SUFFIX
 from pivot_testbed.bench.results import MANIFEST_FILE, collect, finished_runs, write_table
+from pivot_testbed.distance.scene_matrix import scene_distances
 from pivot_testbed.fsutil import atomic_write_text
+from pivot_testbed.scene.enums import PoseSource
 from pivot_testbed.scene.io import load_scene
 
 METRICS = ["psnr", "ssim", "lpips"]
@@ -108,11 +110,18 @@ def scatter_figure(rows: pd.DataFrame, path: Path) -> None:
     plt.close(fig)
 
 
-def heatmap_figure(scene_dir: Path, path: Path) -> None:
-    """The scene's stored t / r / tr matrices of optimized poses (this package's, not PIVOT v1's recorded ones)."""
+def heatmap_figure(scene_dir: Path, path: Path) -> bool:
+    """The scene's stored t / r / tr matrices of optimized poses (this package's, not PIVOT v1's recorded ones);
+    a scene storing none gets them computed as `pivot distance` does. False when there is nothing to draw
+    (no registered frame)."""
     scene = load_scene(scene_dir)
     ours = [d for d in scene.distances if d.computed_by == "pivot_testbed"] or scene.distances
     matrices = [d for d in ours if d.pose_source.value == "optimized"] or ours
+    if not matrices:
+        try:
+            matrices = scene_distances(scene, source=PoseSource.OPTIMIZED).to_records()
+        except ValueError:
+            return False
     fig, axes = plt.subplots(1, len(matrices), figsize=(5.5 * len(matrices), 5), squeeze=False)
     for ax, record in zip(axes[0], matrices, strict=True):
         image = ax.imshow(np.array(record.values), cmap="viridis")
@@ -123,6 +132,7 @@ def heatmap_figure(scene_dir: Path, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+    return True
 
 
 def qualitative_grid(run_root: Path, rows: pd.DataFrame, benchmark: str, column: str, path: Path) -> bool:
@@ -159,6 +169,7 @@ def qualitative_grid(run_root: Path, rows: pd.DataFrame, benchmark: str, column:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return True
+    return True
 
 
 def write_report(run_root: Path) -> Path:
@@ -186,8 +197,8 @@ def write_report(run_root: Path) -> Path:
         {json.loads((r / MANIFEST_FILE).read_text())["scene"]["path"] for r in finished_runs(run_root)}
     ):
         name = Path(scene_path).name
-        heatmap_figure(Path(scene_path), out / f"distances_{name}.png")
-        figures += [f"![trajectory distances of {name}](report/distances_{name}.png)", ""]
+        if heatmap_figure(Path(scene_path), out / f"distances_{name}.png"):
+            figures += [f"![trajectory distances of {name}](report/distances_{name}.png)", ""]
     for benchmark, column in (("BM2", "condition"), ("BM3", "intrinsics")):
         if qualitative_grid(run_root, rows, benchmark, column, out / f"{benchmark.lower()}_qualitative.png"):
             figures += [f"![{benchmark} renders](report/{benchmark.lower()}_qualitative.png)", ""]
