@@ -98,5 +98,5 @@ conditions = [{ poses = "OO" }]
 
 @pytest.mark.parametrize("text", ["max_num_iterations=5", "nerfacto.=5", "nerfacto.max_num_iterations"])
 def test_malformed_method_options_are_refused(text: str) -> None:
-    with pytest.raises(ValueError, match="METHOD.KEY=VALUE"):
+    with pytest.raises(ValueError, match=r"METHOD\.KEY=VALUE"):
         parse_method_option(text)
