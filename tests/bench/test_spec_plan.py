@@ -100,3 +100,9 @@ conditions = [{ poses = "OO" }]
 def test_malformed_method_options_are_refused(text: str) -> None:
     with pytest.raises(ValueError, match=r"METHOD\.KEY=VALUE"):
         parse_method_option(text)
+
+
+def test_an_unseen_budget_reaches_every_benchmark() -> None:
+    spec = preset_spec().with_unseen_budget(12)
+    assert {b.max_unseen_frames for b in spec.benchmarks.values()} == {12}
+    assert preset_spec().benchmarks["BM1"].max_unseen_frames is None

@@ -13,11 +13,11 @@ import pytest
 from PIL import Image
 
 from pivot_testbed.bench.methods import BuiltinMethod, EvalCamera, read_eval_cameras
-from pivot_testbed.bench.methods.builtin import TRAIN_SUMMARY
+from pivot_testbed.bench.methods.builtin import TRAIN_SUMMARY, BuiltinSettings
 from pivot_testbed.bench.methods.cloud import PointStage, load_cloud
-from pivot_testbed.bench.methods.sparse import SparseOptions, matching_key
+from pivot_testbed.bench.methods.sparse import SparseOptions, features_key, matching_key
 from pivot_testbed.bench.methods.training_views import read_model
-from pivot_testbed.export.layout import IMAGES
+from pivot_testbed.export.layout import COLMAP_MODEL, IMAGES
 from pivot_testbed.metrics import psnr
 from pivot_testbed.scene.points import read_points_ply
 from tests.bench_methods.conftest import TrainedRun
@@ -125,14 +125,42 @@ def test_the_cache_key_follows_images_cameras_options_and_seed(clean_run: Traine
     assert matching_key(model, images, SparseOptions(max_reprojection_error_px=2.0), seed=0) == key  # triangulation
     assert matching_key(model, images, SparseOptions(max_num_features=1024), seed=0) != key
     assert matching_key(model, images, SparseOptions(), seed=1) != key
+    features = features_key(model, images, SparseOptions())
     camera = next(iter(model.cameras.values()))
-    camera.params = camera.params * 1.01  # other intrinsics: other verified geometries
+    camera.params = camera.params * 1.01  # other intrinsics: other verified geometries, the same features
     assert matching_key(model, images, SparseOptions(), seed=0) != key
+    assert features_key(model, images, SparseOptions()) == features
     shutil.copytree(images, tmp_path / "images")
     first = sorted((tmp_path / "images").iterdir())[0]
     first.write_bytes(first.read_bytes() + b"\0")  # another image
     camera.params = camera.params / 1.01
     assert matching_key(model, tmp_path / "images", SparseOptions(), seed=0) != key
+    assert features_key(model, tmp_path / "images", SparseOptions()) != features
+
+
+def test_cached_features_matched_with_other_intrinsics_equal_a_fresh_run(
+    clean_run: TrainedRun, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """BM3's case: the same images under other intrinsics reuse the features and match with their own cameras."""
+    export = tmp_path / "other-intrinsics"
+    shutil.copytree(clean_run.export, export, symlinks=True)
+    model = read_model(export)
+    for camera in model.cameras.values():
+        camera.params = camera.params * 1.02
+    model.write(str(export / COLMAP_MODEL))
+    method = BuiltinMethod(BuiltinSettings(dense=None, environment=None))
+    monkeypatch.setenv("PIVOT_CACHE_DIR", str(tmp_path / "shared"))
+    method.train(clean_run.export, tmp_path / "first", seed=0)
+    method.train(export, tmp_path / "reused", seed=0)
+    monkeypatch.setenv("PIVOT_CACHE_DIR", str(tmp_path / "empty"))
+    method.train(export, tmp_path / "fresh", seed=0)
+    assert _sparse_summary(tmp_path / "reused")["cache"] == "features"
+    assert _sparse_summary(tmp_path / "fresh")["cache"] == "stored"
+    reused, fresh = load_cloud(tmp_path / "reused"), load_cloud(tmp_path / "fresh")
+    np.testing.assert_array_equal(reused.xyz, fresh.xyz)
+    assert (
+        _sparse_summary(tmp_path / "reused")["verified_pairs"] == _sparse_summary(tmp_path / "fresh")["verified_pairs"]
+    )
 
 
 def test_an_export_with_nothing_to_reconstruct_still_renders(example_export: Path, tmp_path: Path) -> None:

@@ -58,6 +58,7 @@ def test_manifest_is_complete(tmp_path: Path, scene_dir: Path) -> None:
         "holdout": {"mode": "fraction", "fraction": 0.25},
         "seed": 11,
         "max_frames": None,
+        "max_unseen_frames": None,
         "drawn_over": "the frames usable under the condition (after max_frames)",
     }
     counts = manifest["counts"]

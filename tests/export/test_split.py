@@ -110,6 +110,23 @@ def test_max_frames_is_evenly_spaced_over_usable_frames(scene: Scene) -> None:
     assert outward == ["orbit_outward_low/0002", "orbit_outward_low/0005", "orbit_outward_low/0007"]
 
 
+def test_unseen_budget_spares_training_and_held_out_frames(scene: Scene) -> None:
+    full = plan_split(scene, OO, Roles()).counts()
+    plan = plan_split(scene, OO, Roles(max_unseen_frames=3))
+    counts = plan.counts()
+    assert counts["orbit_inward_low"] == full["orbit_inward_low"]  # a training trajectory: untouched
+    assert (
+        counts["orbit_outward_low"].unseen == 3
+        and counts["orbit_outward_low"].skipped == full["orbit_outward_low"].unseen - 3
+    )
+    outward = [f.frame.id for f in plan.frames if f.split is FrameSplit.UNSEEN]
+    assert outward == ["orbit_outward_low/0002", "orbit_outward_low/0005", "orbit_outward_low/0007"]
+    both = plan_split(scene, OO, Roles(max_frames=5, max_unseen_frames=2)).counts()
+    assert both["orbit_outward_low"].unseen == 2 and both["orbit_inward_low"].skipped == FRAMES - 5
+    with pytest.raises(ValueError, match="max_unseen_frames must be at least 1"):
+        Roles(max_unseen_frames=0)
+
+
 def test_eval_pose_condition_applies_to_seen_and_unseen_frames(scene: Scene) -> None:
     condition = ExportCondition.parse("MM", "calibrated", eval_poses="OO")
     plan = plan_split(scene, condition, Roles())

@@ -107,6 +107,7 @@ def export_options(plan: RunPlan, method: Method) -> ExportOptions:
             holdout=Holdout(fraction=None if plan.spec.every else plan.spec.holdout, every=plan.spec.every),
             seed=plan.seed,
             max_frames=plan.spec.max_frames,
+            max_unseen_frames=plan.spec.max_unseen_frames,
         ),
         # what the method's reader needs: nerfstudio methods read per-frame camera models and images_<n>/
         mixed_models=getattr(method, "mixed_models", MixedModels.ERROR),

@@ -50,6 +50,8 @@ class BenchmarkSpec(_Model):
     """...or every n-th frame instead."""
     max_frames: int | None = Field(default=None, ge=1)
     """Frames per trajectory, evenly spaced (None: all)."""
+    max_unseen_frames: int | None = Field(default=None, ge=1)
+    """Frames per unseen trajectory, evenly spaced: an evaluation budget (None: all)."""
     unregistered: UnregisteredPolicy = UnregisteredPolicy.DROP
     conditions: list[ConditionSpec] = Field(min_length=1)
 
@@ -70,6 +72,11 @@ class Spec(_Model):
                 f"spec {self.name!r} has no benchmark {', '.join(missing)} (it has {list(self.benchmarks)})"
             )
         return self.model_copy(update={"benchmarks": {f: self.benchmarks[f] for f in families}})
+
+    def with_unseen_budget(self, frames: int) -> Spec:
+        """This spec with at most `frames` evaluated per unseen trajectory in every benchmark."""
+        benchmarks = {k: b.model_copy(update={"max_unseen_frames": frames}) for k, b in self.benchmarks.items()}
+        return self.model_copy(update={"benchmarks": benchmarks})
 
     def with_method_options(self, overrides: dict[str, dict[str, Any]]) -> Spec:
         """This spec with `overrides` merged into its method options (nested tables merged key by key)."""

@@ -62,9 +62,15 @@ def run(
             "e.g. nerfacto.max_num_iterations=500.",
         ),
     ] = None,
+    max_unseen_frames: Annotated[
+        int | None,
+        typer.Option(help="Evaluate at most this many frames per unseen trajectory, evenly spaced.", min=1),
+    ] = None,
 ) -> None:
     """Run every (benchmark, scene, condition, method, seed) of a spec; finished runs are not redone."""
     chosen = load_spec(spec)
+    if max_unseen_frames is not None:
+        chosen = chosen.with_unseen_budget(max_unseen_frames)
     for text in method_option or []:
         chosen = chosen.with_method_options(parse_method_option(text))
     plans = []

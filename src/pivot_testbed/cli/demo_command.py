@@ -2,8 +2,8 @@
 
 A synthetic scene is captured (`pivot synth --preset demo`), processed (`pivot process`, with its
 ground truth attached afterwards for the TT and true-intrinsics conditions), run through BM1-BM3 with
-the built-in method (`pivot bench run all`), and reported (`pivot bench report`). Every step resumes:
-a second run reuses what the first one finished.
+the built-in method (`pivot bench run all --max-unseen-frames 12 --jobs 2`), and reported (`pivot bench
+report`). Every step resumes: a second run reuses what the first one finished.
 """
 
 from __future__ import annotations
@@ -18,6 +18,8 @@ from pivot_testbed.cli import bench_command, process_command, synth_command
 from pivot_testbed.synth.presets import PresetName
 
 console = Console()
+DEMO_UNSEEN_FRAMES = 12
+"""BM1 renders 12 frames of each unseen trajectory, not all (60 of the demo's 124): the demo's time budget."""
 
 
 def demo(
@@ -26,7 +28,10 @@ def demo(
     ),
     preset: Annotated[str, typer.Option(help="Synthetic preset: demo (default) or tiny (a quick look).")] = "demo",
     seed: Annotated[int, typer.Option(help="Seed of the synthetic world, trajectories and noise.")] = 0,
-    jobs: Annotated[int, typer.Option(help="Benchmark runs in parallel.", min=1)] = 1,
+    jobs: Annotated[int, typer.Option(help="Benchmark runs in parallel (2: one per core here).", min=1)] = 2,
+    max_unseen_frames: Annotated[
+        int, typer.Option(help="Frames evaluated per unseen trajectory, evenly spaced (the demo's budget).", min=1)
+    ] = DEMO_UNSEEN_FRAMES,
 ) -> None:
     """Capture a synthetic scene, process it, run BM1-BM3 with the built-in method, and write the report."""
     capture, scene, runs = out / "capture", out / "scene", out / "runs"
@@ -36,7 +41,9 @@ def demo(
     console.rule("2/4 pivot process (ground truth attached afterwards)")
     process_command.process(capture, scene, attach_ground_truth=True)
     console.rule("3/4 pivot bench run all --method builtin")
-    bench_command.run("all", scene=[scene], out=runs, method=["builtin"], jobs=jobs)
+    bench_command.run(
+        "all", scene=[scene], out=runs, method=["builtin"], jobs=jobs, max_unseen_frames=max_unseen_frames
+    )
     console.rule("4/4 pivot bench report")
     bench_command.report(runs)
     console.print(f"[bold]report:[/] {runs / 'report.md'}")

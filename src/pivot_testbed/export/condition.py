@@ -143,10 +143,15 @@ class Roles:
     """Seed of the held-out draw (ignored by `every`)."""
     max_frames: int | None = None
     """At most this many frames per trajectory, evenly spaced over its usable frames."""
+    max_unseen_frames: int | None = None
+    """At most this many frames per unseen (evaluation-only) trajectory, evenly spaced: an evaluation budget
+    that leaves training and the held-out frames alone (None: `max_frames` alone)."""
 
     def __post_init__(self) -> None:
-        if self.max_frames is not None and self.max_frames < 1:
-            raise ValueError(f"max_frames must be at least 1, got {self.max_frames}")
+        for name in ("max_frames", "max_unseen_frames"):
+            value = getattr(self, name)
+            if value is not None and value < 1:
+                raise ValueError(f"{name} must be at least 1, got {value}")
         if self.seed < 0:
             raise ValueError(f"seed must be a non-negative integer, got {self.seed}")
 

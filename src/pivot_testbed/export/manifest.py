@@ -89,6 +89,7 @@ def manifest_document(
             "holdout": roles.holdout.as_dict(),
             "seed": roles.seed,
             "max_frames": roles.max_frames,
+            "max_unseen_frames": roles.max_unseen_frames,
             "drawn_over": "the frames usable under the condition (after max_frames)",
         },
         "counts": {name: c.as_dict() for name, c in counts.items()},

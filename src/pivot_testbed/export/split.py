@@ -6,7 +6,7 @@ Every frame of a training or evaluation trajectory gets one `FrameSplit`:
 - `seen`: held out of a training trajectory for evaluation (pose under the evaluation pose condition);
 - `unseen`: a frame of an evaluation trajectory (pose under the evaluation pose condition);
 - `dropped`: lacks an asked-for pose source and the policy is `drop` (an unregistered frame under `O?`);
-- `skipped`: usable, but left out by `max_frames`.
+- `skipped`: usable, but left out by `max_frames` (or, in an unseen trajectory, `max_unseen_frames`).
 
 Frames are drawn over the *usable* frames of a trajectory (those with a pose under the condition): first
 `max_frames` of them evenly spaced, then the held-out share. The seeded draw ranks all frames of a
@@ -269,7 +269,8 @@ def _eval_trajectory(trajectory: Trajectory, condition: ExportCondition, roles: 
     eval_condition = condition.eval_pose_condition
     poses = [select_pose(f, eval_condition, condition.unregistered) for f in trajectory.frames]
     usable = [i for i, pose in enumerate(poses) if pose is not None]
-    kept = {usable[j] for j in evenly_spaced(len(usable), roles.max_frames)}
+    budgets = [b for b in (roles.max_frames, roles.max_unseen_frames) if b is not None]
+    kept = {usable[j] for j in evenly_spaced(len(usable), min(budgets) if budgets else None)}
     planned = []
     for i, frame in enumerate(trajectory.frames):
         if poses[i] is None:

@@ -13,12 +13,14 @@ and exported names are `<trajectory>__<index>`, so within a trajectory that is c
 spatial neighbours from the fixed camera centres (written as Cartesian position priors), which also links
 trajectories.
 
-Cache: features and verified matches depend only on the training images, their cameras, the options and
-the seed, plus the camera centres when spatial matching picks the pairs. A benchmark suite trains on
-the same images under several conditions (BM2's pose sources share images and intrinsics; exhaustive
-matching ignores the poses), so the database after matching is kept in
-`<cache>/builtin-sparse/<key>.db` (`$PIVOT_CACHE_DIR`) and copied back when a run has the same key.
-Extraction and matching are deterministic for a seed, so a copy is what the run would have computed.
+Cache: features depend only on the training images and the SIFT options; verified matches also on the
+cameras (verification uses the intrinsics), the matching options and the seed, plus the camera centres
+when spatial matching picks the pairs. A benchmark suite trains on the same images under several
+conditions (BM2's pose sources share images and intrinsics, and exhaustive matching ignores the poses;
+BM3's intrinsics share the images), so both databases are kept in `$PIVOT_CACHE_DIR/builtin-sparse/`
+(`features-<key>.db` after extraction, `<key>.db` after matching) and copied back when a run has the same
+key; a features-only copy gets the run's cameras before matching. Extraction and matching are
+deterministic for a seed, so a copy is what the run would have computed.
 """
 
 from __future__ import annotations
@@ -41,14 +43,14 @@ from pivot_testbed.geometry.frames import invert_pose
 from pivot_testbed.metrics.weights import cache_dir
 
 CACHE_SUBDIR = "builtin-sparse"
+EXTRACTION_OPTIONS = ("max_num_features", "peak_threshold")
 MATCHING_OPTIONS = (
-    "max_num_features",
-    "peak_threshold",
     "exhaustive_max_images",
     "sequential_overlap",
     "spatial_neighbours",
 )
-"""The `SparseOptions` fields that change the database after matching (the rest act on triangulation)."""
+"""With `EXTRACTION_OPTIONS`, the `SparseOptions` fields that change the database after matching (the rest act
+on triangulation)."""
 
 
 @dataclass(frozen=True)
@@ -138,13 +140,13 @@ def _write_position_priors(path: Path, model: pycolmap.Reconstruction) -> float:
     return float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
 
 
-def _match(path: Path, model: pycolmap.Reconstruction, options: SparseOptions, seed: int) -> str:
-    """Verified matches in the database; returns the plan used (`exhaustive` or `sequential+spatial`)."""
+def _match(path: Path, model: pycolmap.Reconstruction, options: SparseOptions, seed: int) -> None:
+    """Verified matches in the database: exhaustive, or sequential + spatial for many images."""
     verification = pycolmap.TwoViewGeometryOptions()
     verification.ransac.random_seed = seed
     if model.num_images() <= options.exhaustive_max_images:
         pycolmap.match_exhaustive(str(path), verification_options=verification, device=pycolmap.Device.cpu)
-        return "exhaustive"
+        return
     sequential = pycolmap.SequentialPairingOptions()
     sequential.overlap = options.sequential_overlap
     sequential.quadratic_overlap = False
@@ -158,36 +160,53 @@ def _match(path: Path, model: pycolmap.Reconstruction, options: SparseOptions, s
     pycolmap.match_spatial(
         str(path), pairing_options=spatial, verification_options=verification, device=pycolmap.Device.cpu
     )
-    return "sequential+spatial"
 
 
 def _centres(model: pycolmap.Reconstruction) -> dict[int, list[float]]:
     return {i: model.images[i].projection_center().tolist() for i in sorted(model.images)}
 
 
-def matching_key(model: pycolmap.Reconstruction, image_dir: Path, options: SparseOptions, seed: int) -> str:
-    """What the database after matching depends on: images (bytes), cameras, options, seed, pycolmap, and
-    the camera centres when spatial matching uses them."""
+def _digest(document: dict[str, Any]) -> str:
+    return hashlib.sha256(json.dumps(document, sort_keys=True).encode()).hexdigest()
+
+
+def features_key(model: pycolmap.Reconstruction, image_dir: Path, options: SparseOptions) -> str:
+    """What the extracted features depend on: the images (ids, names, cameras, bytes), SIFT options, pycolmap."""
     images = []
     for image_id in sorted(model.images):
         image = model.images[image_id]
         digest = hashlib.sha256((image_dir / image.name).read_bytes()).hexdigest()
         images.append([image_id, image.name, image.camera_id, digest])
+    extraction = {name: getattr(options, name) for name in EXTRACTION_OPTIONS}
+    return _digest({"pycolmap": pycolmap.__version__, "images": images, "options": extraction})
+
+
+def matching_key(model: pycolmap.Reconstruction, image_dir: Path, options: SparseOptions, seed: int) -> str:
+    """What the database after matching depends on: the features, the cameras (verification uses them), the
+    matching options, the seed, and the camera centres when spatial matching uses them."""
     cameras = [
         [i, c.model.name, c.width, c.height, c.params.tolist(), c.has_prior_focal_length]
         for i, c in sorted(model.cameras.items())
     ]
-    relevant = {name: getattr(options, name) for name in MATCHING_OPTIONS}
     document: dict[str, Any] = {
-        "pycolmap": pycolmap.__version__,
-        "images": images,
+        "features": features_key(model, image_dir, options),
         "cameras": cameras,
-        "options": relevant,
+        "options": {name: getattr(options, name) for name in MATCHING_OPTIONS},
         "seed": seed,
     }
     if model.num_images() > options.exhaustive_max_images:
         document["centres"] = _centres(model)
-    return hashlib.sha256(json.dumps(document, sort_keys=True).encode()).hexdigest()
+    return _digest(document)
+
+
+def _use_cameras(database: Path, model: pycolmap.Reconstruction) -> None:
+    """Give a database (copied from a run with other intrinsics) the model's cameras."""
+    handle = pycolmap.Database.open(str(database))
+    try:
+        for camera in model.cameras.values():
+            handle.update_camera(camera)
+    finally:
+        handle.close()
 
 
 def _store_in_cache(database: Path, cached: Path) -> None:
@@ -203,11 +222,8 @@ def _store_in_cache(database: Path, cached: Path) -> None:
         raise
 
 
-def _features_and_matches(
-    database: Path, model: pycolmap.Reconstruction, image_dir: Path, options: SparseOptions, seed: int
-) -> dict[str, Any]:
-    """Fill `database` with SIFT features and verified matches; returns timings and the plan."""
-    start = time.perf_counter()
+def _extract(database: Path, model: pycolmap.Reconstruction, image_dir: Path, options: SparseOptions) -> None:
+    """A new `database` with the model's images and their SIFT features."""
     _prepare_database(database, model)
     extraction = pycolmap.FeatureExtractionOptions()
     extraction.sift.max_num_features = options.max_num_features
@@ -220,10 +236,6 @@ def _features_and_matches(
         extraction_options=extraction,
         device=pycolmap.Device.cpu,
     )
-    features_s = time.perf_counter() - start
-    mark = time.perf_counter()
-    plan = _match(database, model, options, seed)
-    return {"matching": plan, "features_s": features_s, "matching_s": time.perf_counter() - mark}
 
 
 def _triangulation_options(options: SparseOptions, seed: int) -> pycolmap.IncrementalPipelineOptions:
@@ -251,18 +263,32 @@ def triangulate_fixed(
     pycolmap.set_random_seed(seed)
     work_dir.mkdir(parents=True, exist_ok=True)
     database = work_dir / "database.db"
-    cached = (
-        cache_dir() / CACHE_SUBDIR / f"{matching_key(model, image_dir, options, seed)}.db" if options.cache else None
-    )
-    if cached is not None and cached.is_file():
-        shutil.copyfile(cached, database)
-        plan = "exhaustive" if model.num_images() <= options.exhaustive_max_images else "sequential+spatial"
-        timings: dict[str, Any] = {"matching": plan, "features_s": 0.0, "matching_s": 0.0, "cache": "hit"}
+    folder = cache_dir() / CACHE_SUBDIR
+    matched = folder / f"{matching_key(model, image_dir, options, seed)}.db" if options.cache else None
+    featured = folder / f"features-{features_key(model, image_dir, options)}.db" if options.cache else None
+    timings: dict[str, Any] = {"features_s": 0.0, "matching_s": 0.0}
+    if matched is not None and matched.is_file():
+        shutil.copyfile(matched, database)
+        timings["cache"] = "hit"
     else:
-        timings = _features_and_matches(database, model, image_dir, options, seed)
-        if cached is not None:
-            _store_in_cache(database, cached)
-            timings["cache"] = "stored"
+        mark = time.perf_counter()
+        if featured is not None and featured.is_file():
+            shutil.copyfile(featured, database)
+            _use_cameras(database, model)
+            timings["cache"] = "features"
+        else:
+            _extract(database, model, image_dir, options)
+            if featured is not None:
+                _store_in_cache(database, featured)
+            timings["cache"] = "stored" if options.cache else "off"
+        timings["features_s"] = time.perf_counter() - mark
+        mark = time.perf_counter()
+        _match(database, model, options, seed)
+        timings["matching_s"] = time.perf_counter() - mark
+        if matched is not None:
+            _store_in_cache(database, matched)
+    exhaustive = model.num_images() <= options.exhaustive_max_images
+    timings["matching"] = "exhaustive" if exhaustive else "sequential+spatial"
     mark = time.perf_counter()
     output = work_dir / "sparse"
     output.mkdir(exist_ok=True)
