@@ -40,3 +40,16 @@ def test_tiny_capture_processes_and_registers(tiny_scene: Path, tiny_dir: Path, 
     assert optimized["after_sim3"]["translation_median_m"] < 0.2
     assert optimized["after_sim3"]["rotation_median_deg"] < 0.5
     assert optimized["translation_median_m"] < measured["translation_median_m"]
+
+
+@pytest.mark.slow
+def test_tiny_capture_is_geo_registered_and_timed(tiny_scene: Path) -> None:
+    """The model was placed by the drift-aware, attitude-aware similarity, and the log says where time went."""
+    scene = load_scene(tiny_scene)
+    record = scene.provenance["sfm"]["georegistration"]
+    registered = sum(f.registered for f in scene.frames())
+    assert record["position_frames"] == registered and record["attitude_frames"] >= 0.9 * registered
+    assert record["rotation_sigma_deg"] < 1.0 and 0.9 < record["scale"] < 1.1
+    assert scene.provenance["process"]["georegistration"]["gps_correlation_time_s"] == 30.0
+    log = (tiny_scene / "process.log").read_text()
+    assert "timings: frames" in log and "sfm.georegistration" in log and "outside COLMAP" in log

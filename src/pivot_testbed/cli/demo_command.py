@@ -18,6 +18,10 @@ from pivot_testbed.cli import bench_command, process_command, synth_command
 from pivot_testbed.synth.presets import PresetName
 
 console = Console()
+DEMO_FEATURES = 1500
+"""SIFT features per 640-pixel demo image (4K drone photos keep the default 8192)."""
+DEMO_GLOBAL_BA_RATIO = 1.7
+"""Global bundle adjustment after the model grew 1.7x (the default 1.4): the demo's images are small."""
 DEMO_UNSEEN_FRAMES = 12
 """BM1 renders 12 frames of each unseen trajectory, not all (60 of the demo's 124): the demo's time budget."""
 
@@ -39,7 +43,9 @@ def demo(
         console.rule(f"1/4 pivot synth --preset {preset}")
         synth_command.synth(capture, preset=PresetName(preset), seed=seed, overwrite=capture.exists())
     console.rule("2/4 pivot process (ground truth attached afterwards)")
-    process_command.process(capture, scene, attach_ground_truth=True)
+    process_command.process(
+        capture, scene, attach_ground_truth=True, max_num_features=DEMO_FEATURES, global_ba_ratio=DEMO_GLOBAL_BA_RATIO
+    )
     console.rule("3/4 pivot bench run all --method builtin")
     bench_command.run(
         "all", scene=[scene], out=runs, method=["builtin"], jobs=jobs, max_unseen_frames=max_unseen_frames

@@ -11,9 +11,11 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextC
 
 from pivot_testbed.cli.scene_commands import info
 from pivot_testbed.process.config import ProcessConfig
-from pivot_testbed.process.pipeline import Stage, process_capture
+from pivot_testbed.process.pipeline import Stage, process_capture, timing_summary
 from pivot_testbed.scene.enums import YawSource
 from pivot_testbed.scene.io import load_scene, save_scene
+from pivot_testbed.sfm.georegister import GeoRegistrationOptions
+from pivot_testbed.sfm.mapping import MappingOptions
 from pivot_testbed.sfm.matching import MatchingPlan
 
 console = Console(stderr=True)
@@ -45,7 +47,26 @@ def process(
     ] = None,
     max_frames: Annotated[int | None, typer.Option(help="Cap on kept video frames per trajectory.")] = None,
     max_image_size: Annotated[int, typer.Option(help="Longest side for COLMAP's feature extraction (px).")] = 1600,
+    max_num_features: Annotated[int, typer.Option(help="Most SIFT features per image.", min=1)] = 8192,
     matching: Annotated[MatchingPlan, typer.Option(help="Matching plan.")] = MatchingPlan.SEQUENTIAL_SPATIAL,
+    global_ba_ratio: Annotated[
+        float,
+        typer.Option(help="Model growth (frames or points) between COLMAP's global bundle adjustments (COLMAP: 1.1)."),
+    ] = MappingOptions.global_ba_ratio,
+    georegister: Annotated[
+        bool,
+        typer.Option(
+            help="Place the model by one similarity fitted to all measured positions (drift-aware) and attitudes "
+            "after mapping; --no-georegister keeps COLMAP's pose-prior placement."
+        ),
+    ] = True,
+    gps_correlation_time_s: Annotated[
+        float,
+        typer.Option(help="Correlation time of the GPS error, for --georegister (s; 0: independent fixes).", min=0),
+    ] = GeoRegistrationOptions.gps_correlation_time_s,
+    use_attitude: Annotated[
+        bool, typer.Option(help="--georegister also orients the model by the measured attitudes.")
+    ] = True,
     calibration: Annotated[
         list[str] | None, typer.Option(help="Explicit calibration per trajectory: TRAJECTORY=FILE (repeatable).")
     ] = None,
@@ -67,7 +88,12 @@ def process(
         blur_threshold=blur_threshold,
         max_frames_per_trajectory=max_frames,
         max_image_size=max_image_size,
+        max_num_features=max_num_features,
         matching=matching,
+        mapping=MappingOptions(global_ba_ratio=global_ba_ratio),
+        georegistration=GeoRegistrationOptions(gps_correlation_time_s=gps_correlation_time_s, use_attitude=use_attitude)
+        if georegister
+        else None,
         calibration_files=_calibrations(calibration or []),
         utc_offset_hours=utc_offset_hours,
     )
@@ -97,6 +123,6 @@ def process(
         console.print(f"[yellow]warning:[/] {warning}", highlight=False)
     if report.skipped:
         console.print(f"resumed: stages already done: {', '.join(s.value for s in report.skipped)}")
-    timing = ", ".join(f"{k} {v:.1f} s" for k, v in report.seconds.items())
-    console.print(f"timings: {timing}")
+    console.print(f"timings: {timing_summary(report.seconds)}")
+    console.print(f"CPU timings: {timing_summary(report.cpu_seconds)}")
     info(scene)

@@ -7,7 +7,9 @@ from pathlib import Path
 from typing import Any
 
 from pivot_testbed.scene.enums import YawSource
-from pivot_testbed.sfm.matching import MatchingPlan
+from pivot_testbed.sfm.georegister import GeoRegistrationOptions
+from pivot_testbed.sfm.mapping import MappingOptions
+from pivot_testbed.sfm.matching import MatchingOptions, MatchingPlan
 
 
 @dataclass(frozen=True)
@@ -24,7 +26,16 @@ class ProcessConfig:
     """Cap on kept video frames per trajectory, evenly spaced (None: no cap)."""
     max_image_size: int = 1600
     """Longest image side COLMAP extracts features at (pixels)."""
+    max_num_features: int = 8192
+    """Most SIFT features kept per image."""
     matching: MatchingPlan = MatchingPlan.SEQUENTIAL_SPATIAL
+    matching_options: MatchingOptions = field(default_factory=MatchingOptions)
+    """Neighbours of the sequential+spatial plan."""
+    mapping: MappingOptions = field(default_factory=MappingOptions)
+    """Incremental mapper settings (global bundle adjustment schedule, threads)."""
+    georegistration: GeoRegistrationOptions | None = field(default_factory=GeoRegistrationOptions)
+    """How the model is placed in the ENU world after mapping, from the measured positions and attitudes
+    (`sfm.georegister`); None keeps COLMAP's pose-prior placement as it is."""
     default_horizontal_accuracy_m: float = 1.5
     """1-sigma GPS accuracy assumed when the files state none (consumer drone)."""
     default_vertical_accuracy_m: float = 3.0
@@ -36,9 +47,16 @@ class ProcessConfig:
     """Explicit calibration file per trajectory (else chosen by capture mode, aspect ratio, lens)."""
     seed: int = 0
 
+    def __post_init__(self) -> None:
+        if self.max_image_size < 1:
+            raise ValueError(f"max_image_size must be >= 1, got {self.max_image_size!r}")
+        if self.max_num_features < 1:
+            raise ValueError(f"max_num_features must be >= 1, got {self.max_num_features!r}")
+
     def as_dict(self) -> dict[str, Any]:
         out = asdict(self)
         out["yaw_source"] = self.yaw_source.value
         out["matching"] = self.matching.value
+        out["georegistration"] = None if self.georegistration is None else self.georegistration.as_dict()
         out["calibration_files"] = {k: str(v) for k, v in self.calibration_files.items()}
         return out

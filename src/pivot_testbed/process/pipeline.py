@@ -54,7 +54,24 @@ class ProcessReport:
     ran: list[Stage] = field(default_factory=list)
     skipped: list[Stage] = field(default_factory=list)
     seconds: dict[str, float] = field(default_factory=dict)
+    """Wall-clock seconds per stage that ran, and per step of the sfm stage (`sfm.features` ...)."""
+    cpu_seconds: dict[str, float] = field(default_factory=dict)
+    """CPU seconds of this process (all threads), same keys: steadier than wall time on a shared machine."""
     warnings: list[str] = field(default_factory=list)
+
+
+COLMAP_TIMINGS = ("sfm.features", "sfm.matching", "sfm.mapping")
+"""The sub-timings of the sfm stage spent inside COLMAP (pycolmap calls)."""
+
+
+def timing_summary(seconds: dict[str, float]) -> str:
+    """One line: every timing, and the share of the stages' total spent outside COLMAP."""
+    total = sum(v for k, v in seconds.items() if "." not in k)
+    colmap = sum(seconds.get(k, 0.0) for k in COLMAP_TIMINGS)
+    line = ", ".join(f"{k} {v:.1f} s" for k, v in seconds.items())
+    if total > 0:
+        line += f"; total {total:.1f} s, outside COLMAP {total - colmap:.1f} s ({(total - colmap) / total:.1%})"
+    return line
 
 
 def _fingerprint(raw_dir: Path, config: ProcessConfig) -> str:
@@ -148,13 +165,16 @@ def process_capture(
             if on_stage:
                 on_stage(stage)
             log.info("stage %s: start", stage.value)
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             scene = _run_stage(stage, scene, raw, scene_dir, scene_name or raw_dir.name, config, report, progress)
             report.seconds[stage.value] = time.perf_counter() - start
+            report.cpu_seconds[stage.value] = time.process_time() - cpu
             state.finish(stage, scene)
             report.ran.append(stage)
             log.info("stage %s: done in %.1f s", stage.value, report.seconds[stage.value])
         report.scene = scene
+        log.info("timings: %s", timing_summary(report.seconds))
+        log.info("CPU timings: %s", timing_summary(report.cpu_seconds))
         for warning in report.warnings:
             log.warning(warning)
         return report
@@ -185,9 +205,8 @@ def _run_stage(
         return _measured_stage(scene, config)
     if stage is Stage.SFM:
         scene, timings = run_sfm_stage(scene, scene_dir, config)
-        report.seconds.update(
-            {"sfm.features": timings.features_s, "sfm.matching": timings.matching_s, "sfm.mapping": timings.mapping_s}
-        )
+        report.seconds.update({f"sfm.{k}": v for k, v in timings.wall_s.items()})
+        report.cpu_seconds.update({f"sfm.{k}": v for k, v in timings.cpu_s.items()})
         return scene
     if stage is Stage.STATS:
         return run_stats_stage(scene)

@@ -1,15 +1,21 @@
 """Stage 3, SfM: COLMAP with one camera per trajectory and the measured positions as priors.
 
-The model comes out in the scene's ENU frame (the priors' frame). Before anything is stored, the
-optimized camera centres are checked against the measured ones: a median distance beyond
-`frame_sanity_sigmas` GPS sigmas means the model is not in the scene frame, and the stage stops
-rather than store meaningless pose errors.
+The model comes out in the scene's ENU frame (the priors' frame). It is then geo-registered
+(`sfm.georegister`, unless `config.georegistration` is None): one similarity, estimated from all
+measured positions (their drift correlated along each flight) and attitudes (a bias per flight), moves
+the whole model, poses and points, the COLMAP model on disk included; its shape is untouched. Before
+anything is stored, the optimized camera centres are checked against the measured ones: a median
+distance beyond `frame_sanity_sigmas` GPS sigmas means the model is not in the scene frame, and the
+stage stops rather than store meaningless pose errors.
 """
 
 from __future__ import annotations
 
+import logging
 import time
-from dataclasses import dataclass
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -20,19 +26,32 @@ from pivot_testbed.scene.enums import IntrinsicsSource, PoseSource
 from pivot_testbed.scene.model import Pose, Scene
 from pivot_testbed.scene.points import write_points_ply
 from pivot_testbed.sfm.database import SfmCamera, SfmImage, build_database
+from pivot_testbed.sfm.georegister import GeoRegistration, GeoRegistrationOptions, georegister
 from pivot_testbed.sfm.mapping import map_incremental
 from pivot_testbed.sfm.matching import match
-from pivot_testbed.sfm.results import SfmResult, read_model
+from pivot_testbed.sfm.results import SfmResult, read_model, transform_model
 
 SFM_DIR = "sfm"
+log = logging.getLogger("pivot_testbed.process")
 POINTS_FILE = "sfm/points3D.ply"
 
 
-@dataclass(frozen=True)
+@dataclass
 class SfmTimings:
-    features_s: float
-    matching_s: float
-    mapping_s: float
+    """Seconds per step of the stage (`features`, `matching`, `mapping`, `georegistration`): wall-clock,
+    and CPU time of this process (all its threads; steadier than wall time on a shared machine)."""
+
+    wall_s: dict[str, float] = field(default_factory=dict)
+    cpu_s: dict[str, float] = field(default_factory=dict)
+
+    @contextmanager
+    def step(self, name: str) -> Iterator[None]:
+        wall, cpu = time.perf_counter(), time.process_time()
+        try:
+            yield
+        finally:
+            self.wall_s[name] = time.perf_counter() - wall
+            self.cpu_s[name] = time.process_time() - cpu
 
 
 def _image_name(image: str) -> str:
@@ -57,6 +76,52 @@ def sfm_inputs(scene: Scene) -> tuple[list[SfmCamera], list[SfmImage]]:
                 )
             )
     return cameras, images
+
+
+def georegister_poses(
+    scene: Scene, model_poses: dict[str, np.ndarray], options: GeoRegistrationOptions
+) -> GeoRegistration:
+    """`world_from_model` of model poses (frame id -> (4, 4) world_from_cam in the model frame).
+
+    Only frames with a measured pose take part; a measured position without a stated covariance gets
+    the identity (1 m). Capture times (for the GPS drift's correlation) are the frames' timestamps,
+    unknown where a frame has none. Attitudes are the measured orientations (always there for DJI).
+    Benchmarks pass the true poses here to see how well these measurements could place a perfect model.
+    """
+    frames = [f for f in scene.frames() if f.id in model_poses and PoseSource.MEASURED in f.poses]
+    if len(frames) < 3:
+        raise ValueError(f"geo-registration needs at least 3 registered frames with measured poses, got {len(frames)}")
+    model = np.array([model_poses[f.id] for f in frames])
+    measured = np.array([f.poses[PoseSource.MEASURED].matrix for f in frames])
+    covariances = np.array(
+        [
+            np.eye(3)
+            if f.poses[PoseSource.MEASURED].position_covariance_m2 is None
+            else np.asarray(f.poses[PoseSource.MEASURED].position_covariance_m2)
+            for f in frames
+        ]
+    )
+    stamps = [f.timestamp for f in frames]
+    known = [t for t in stamps if t is not None]
+    start = min(known) if known else None
+    times = np.array([np.nan if t is None or start is None else (t - start).total_seconds() for t in stamps])
+    return georegister(
+        model[:, :3, 3],
+        measured[:, :3, 3],
+        covariances,
+        [f.id.rsplit("/", 1)[0] for f in frames],
+        times,
+        model_rotations=model[:, :3, :3],
+        measured_rotations=measured[:, :3, :3],
+        options=options,
+    )
+
+
+def georegister_model(scene: Scene, result: SfmResult, options: GeoRegistrationOptions) -> GeoRegistration:
+    """`world_from_model` of a COLMAP model from the measured poses of its registered frames."""
+    by_name = {_image_name(f.image): f.id for f in scene.frames()}
+    poses = {by_name[name]: pose for name, pose in result.world_from_cam.items() if name in by_name}
+    return georegister_poses(scene, poses, options)
 
 
 def check_frame(scene: Scene, result: SfmResult, sigmas: float) -> float:
@@ -84,14 +149,39 @@ def run_sfm_stage(scene: Scene, scene_dir: Path, config: ProcessConfig) -> tuple
     """Features, matching, mapping; returns the scene with optimized poses, intrinsics and points."""
     sfm_dir = scene_dir / SFM_DIR
     cameras, images = sfm_inputs(scene)
-    start = time.perf_counter()
-    camera_ids = build_database(sfm_dir / "database.db", scene_dir / IMAGES_DIR, cameras, images, config.max_image_size)
-    features_s = time.perf_counter() - start
-    matching_s = match(sfm_dir / "database.db", config.matching)
-    start = time.perf_counter()
-    mapping = map_incremental(sfm_dir / "database.db", scene_dir / IMAGES_DIR, sfm_dir / "models", seed=config.seed)
-    mapping_s = time.perf_counter() - start
-    result = read_model(mapping.best_dir)
+    timings = SfmTimings()
+    with timings.step("features"):
+        camera_ids = build_database(
+            sfm_dir / "database.db",
+            scene_dir / IMAGES_DIR,
+            cameras,
+            images,
+            config.max_image_size,
+            config.max_num_features,
+        )
+    with timings.step("matching"):
+        match(sfm_dir / "database.db", config.matching, config.matching_options)
+    with timings.step("mapping"):
+        mapping = map_incremental(
+            sfm_dir / "database.db",
+            scene_dir / IMAGES_DIR,
+            sfm_dir / "models",
+            seed=config.seed,
+            options=config.mapping,
+        )
+    with timings.step("georegistration"):
+        result = read_model(mapping.best_dir)
+        registration, georegistration_record = None, None
+        if config.georegistration is not None:
+            try:
+                registration = georegister_model(scene, result, config.georegistration)
+            except ValueError as error:  # too few or collinear frames: COLMAP's placement is all there is
+                log.warning("geo-registration skipped, COLMAP's pose-prior placement kept: %s", error)
+                georegistration_record = {"skipped": str(error)}
+            else:
+                transform_model(mapping.best_dir, registration.transform)
+                result = read_model(mapping.best_dir)
+                georegistration_record = registration.summary()
     check_frame(scene, result, config.frame_sanity_sigmas)
 
     out = scene.model_copy(deep=True)
@@ -116,5 +206,6 @@ def run_sfm_stage(scene: Scene, scene_dir: Path, config: ProcessConfig) -> tuple
         "mean_track_length": result.mean_track_length,
         "sparse_points": len(result.points),
         "matching": config.matching.value,
+        "georegistration": georegistration_record,
     }
-    return Scene.model_validate(out.model_dump()), SfmTimings(features_s, matching_s, mapping_s)
+    return Scene.model_validate(out.model_dump()), timings

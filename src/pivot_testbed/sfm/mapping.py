@@ -3,12 +3,73 @@
 from __future__ import annotations
 
 import shutil
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import pycolmap
 
 from pivot_testbed.sfm.colmap_log import quiet_colmap
+
+
+@dataclass(frozen=True)
+class MappingOptions:
+    """The incremental mapper's settings that decide its speed (COLMAP names in brackets).
+
+    Most of the mapper's time goes to global bundle adjustments: COLMAP runs one whenever the model has
+    grown by `global_ba_ratio` in registered frames or in points since the last one. COLMAP's 1.1 means
+    about 60 of them for 250 images; with position priors holding the model in place between them, 1.4
+    (about 20) gives the same registration and accuracy in a third of the time (README, processing).
+    """
+
+    global_ba_ratio: float = 1.4
+    """Growth in registered frames or points between global bundle adjustments
+    [`ba_global_frames_ratio`, `ba_global_points_ratio`; COLMAP's default 1.1]."""
+    global_ba_max_refinements: int = 5
+    """Bundle adjust / re-triangulate rounds per global refinement [`ba_global_max_refinements`]."""
+    ignore_redundant_points: bool = True
+    """Solve global bundle adjustments on a reduced, still covering set of points, then the rest with
+    the cameras fixed [`mapper.ba_global_ignore_redundant_points3D`; COLMAP's default False]."""
+    local_ba_images: int = 6
+    """Images in each local bundle adjustment [`mapper.ba_local_num_images`]."""
+    multiple_models: bool = True
+    """Start further models when the first leaves images unregistered [`multiple_models`]; the largest
+    model is used. Off, a first model that stops early (a weak initial pair) is all there is."""
+    extract_colors: bool = True
+    """Colour the sparse points from the images [`extract_colors`]."""
+    num_threads: int = -1
+    """Threads for COLMAP (-1: all cores) [`num_threads`]."""
+
+    def __post_init__(self) -> None:
+        if not self.global_ba_ratio > 1.0:
+            raise ValueError(f"MappingOptions.global_ba_ratio must be > 1, got {self.global_ba_ratio!r}")
+        if self.global_ba_max_refinements < 1:
+            raise ValueError(
+                f"MappingOptions.global_ba_max_refinements must be >= 1, got {self.global_ba_max_refinements!r}"
+            )
+        if self.local_ba_images < 2:
+            raise ValueError(f"MappingOptions.local_ba_images must be >= 2, got {self.local_ba_images!r}")
+        if self.num_threads == 0 or self.num_threads < -1:
+            raise ValueError(f"MappingOptions.num_threads must be -1 or >= 1, got {self.num_threads!r}")
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    def pipeline_options(self, use_priors: bool, seed: int) -> pycolmap.IncrementalPipelineOptions:
+        """COLMAP's options for these settings (with priors: the pose-prior mapper's)."""
+        options = pycolmap.IncrementalPipelineOptions()
+        options.use_prior_position = use_priors
+        options.use_robust_loss_on_prior_position = use_priors
+        options.random_seed = seed
+        options.ba_global_frames_ratio = self.global_ba_ratio
+        options.ba_global_points_ratio = self.global_ba_ratio
+        options.ba_global_max_refinements = self.global_ba_max_refinements
+        options.mapper.ba_global_ignore_redundant_points3D = self.ignore_redundant_points
+        options.mapper.ba_local_num_images = self.local_ba_images
+        options.multiple_models = self.multiple_models
+        options.extract_colors = self.extract_colors
+        options.num_threads = self.num_threads
+        return options
 
 
 @dataclass(frozen=True)
@@ -25,18 +86,20 @@ class MappingResult:
 
 
 def map_incremental(
-    database_path: Path, image_root: Path, models_dir: Path, use_priors: bool = True, seed: int = 0
+    database_path: Path,
+    image_root: Path,
+    models_dir: Path,
+    use_priors: bool = True,
+    seed: int = 0,
+    options: MappingOptions | None = None,
 ) -> MappingResult:
     """Run COLMAP's incremental mapper (with priors: the pose-prior mapper) into `models_dir`."""
     quiet_colmap()
     if models_dir.exists():
         shutil.rmtree(models_dir)
     models_dir.mkdir(parents=True)
-    options = pycolmap.IncrementalPipelineOptions()
-    options.use_prior_position = use_priors
-    options.use_robust_loss_on_prior_position = use_priors
-    options.random_seed = seed
-    models = pycolmap.incremental_mapping(str(database_path), str(image_root), str(models_dir), options=options)
+    pipeline = (options or MappingOptions()).pipeline_options(use_priors, seed)
+    models = pycolmap.incremental_mapping(str(database_path), str(image_root), str(models_dir), options=pipeline)
     if not models:
         raise ValueError(
             f"COLMAP registered no images ({database_path}): too few features or matches; "

@@ -27,6 +27,15 @@ class MatchingOptions:
     spatial_neighbors: int = 12
     """Nearest measured positions matched with each image (any trajectory)."""
     spatial_max_distance_m: float = 60.0
+    """Farthest measured distance at which two images count as spatial neighbours (metres)."""
+
+    def __post_init__(self) -> None:
+        if self.sequential_overlap < 1:
+            raise ValueError(f"MatchingOptions.sequential_overlap must be >= 1, got {self.sequential_overlap!r}")
+        if self.spatial_neighbors < 0:
+            raise ValueError(f"MatchingOptions.spatial_neighbors must be >= 0, got {self.spatial_neighbors!r}")
+        if not self.spatial_max_distance_m > 0:
+            raise ValueError(f"MatchingOptions.spatial_max_distance_m must be > 0, got {self.spatial_max_distance_m!r}")
 
 
 def match(database_path: Path, plan: MatchingPlan, options: MatchingOptions = MatchingOptions()) -> float:
@@ -40,6 +49,8 @@ def match(database_path: Path, plan: MatchingPlan, options: MatchingOptions = Ma
         sequential.overlap = options.sequential_overlap
         sequential.quadratic_overlap = False
         pycolmap.match_sequential(str(database_path), pairing_options=sequential, device=pycolmap.Device.cpu)
+        if options.spatial_neighbors == 0:
+            return time.perf_counter() - start
         spatial = pycolmap.SpatialPairingOptions()
         spatial.ignore_z = False  # drones fly at several altitudes: height separates views
         spatial.max_num_neighbors = options.spatial_neighbors

@@ -9,6 +9,7 @@ import numpy as np
 import pycolmap
 from numpy.typing import NDArray
 
+from pivot_testbed.geometry.alignment import Similarity
 from pivot_testbed.geometry.frames import invert_pose
 from pivot_testbed.scene.enums import CameraModel, IntrinsicsSource
 from pivot_testbed.scene.model import Intrinsics
@@ -68,3 +69,10 @@ def read_model(model_dir: Path) -> SfmResult:
         mean_reprojection_error_px=float(reconstruction.compute_mean_reprojection_error()),
         mean_track_length=float(reconstruction.compute_mean_track_length()),
     )
+
+
+def transform_model(model_dir: Path, world_from_model: Similarity) -> None:
+    """Move a COLMAP model on disk (cameras' poses and points) by a similarity, in place."""
+    reconstruction = pycolmap.Reconstruction(str(model_dir))
+    reconstruction.transform(pycolmap.Sim3d(world_from_model.matrix[:3, :]))
+    reconstruction.write(str(model_dir))
