@@ -51,6 +51,7 @@ class Browser:
         self._timeout_s = timeout_s
         self._next_id = 0
         user_data_dir.mkdir(parents=True, exist_ok=True)
+        (user_data_dir / "DevToolsActivePort").unlink(missing_ok=True)  # a reused profile's is stale
         self._process = subprocess.Popen(
             [executable, *CHROMIUM_FLAGS, f"--user-data-dir={user_data_dir}", "about:blank"],
             stdout=subprocess.DEVNULL,

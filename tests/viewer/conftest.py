@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import json
+import struct
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +19,50 @@ from pivot_testbed.scene.points import PointCloud, write_points_ply
 from pivot_testbed.viewer import SceneViewer, ViewerConfig, start_viewer
 
 POINTS = 5_000
+_GLTF_MODES = {1: "lines", 4: "triangles"}
+
+
+@dataclass(frozen=True)
+class ColoredMesh:
+    """What a `glb.colored_glb` GLB holds, read back independently of the writer."""
+
+    mode: str
+    positions: np.ndarray
+    colors: np.ndarray
+    """(V, 3) linear colours, as stored."""
+    indices: np.ndarray
+    opacity: float
+    blended: bool
+
+
+def read_colored_glb(glb: bytes) -> ColoredMesh:
+    magic, version, length = struct.unpack("<III", glb[:12])
+    assert (magic, version, length) == (0x46546C67, 2, len(glb))
+    json_length, json_type = struct.unpack("<II", glb[12:20])
+    assert json_type == 0x4E4F534A
+    document = json.loads(glb[20 : 20 + json_length])
+    bin_length, bin_type = struct.unpack("<II", glb[20 + json_length : 28 + json_length])
+    assert bin_type == 0x004E4942
+    binary = glb[28 + json_length : 28 + json_length + bin_length]
+    (primitive,) = document["meshes"][0]["primitives"]
+    material = document["materials"][primitive["material"]]
+    assert "KHR_materials_unlit" in material["extensions"] and material["doubleSided"]
+
+    def accessor(index: int, dtype: type, width: int) -> np.ndarray:
+        spec = document["accessors"][index]
+        view = document["bufferViews"][spec["bufferView"]]
+        data = np.frombuffer(binary, dtype=dtype, count=spec["count"] * width, offset=view["byteOffset"])
+        return data.reshape(spec["count"], width) if width > 1 else data
+
+    attributes = primitive["attributes"]
+    return ColoredMesh(
+        mode=_GLTF_MODES[primitive["mode"]],
+        positions=accessor(attributes["POSITION"], np.float32, 3),
+        colors=accessor(attributes["COLOR_0"], np.float32, 3),
+        indices=accessor(primitive["indices"], np.uint32, 1),
+        opacity=material["pbrMetallicRoughness"]["baseColorFactor"][3],
+        blended=material.get("alphaMode") == "BLEND",
+    )
 
 
 def write_images(scene: Scene, folder: Path, skip: set[str] | None = None) -> None:

@@ -107,3 +107,22 @@ def test_driving_controls_changes_what_the_browser_draws(browser: Browser, serve
     served.show_only(Layer.MEASURED)
     assert node.visible
     assert canvas_std(wait_for_canvas(browser, drawn=True)) > DRAWN_STD
+
+
+def test_each_frame_layer_alone_is_drawn(browser: Browser, served: SceneViewer) -> None:
+    """The unlit GLB layers reach the canvas on their own: filled frustums and wireframes (and the segments)."""
+    set_value(served.controls.show_points, False)
+    try:
+        for layer in (Layer.OPTIMIZED, Layer.MEASURED, Layer.ERRORS):
+            served.show_only(None)
+            blank = canvas_std(wait_for_canvas(browser, drawn=False))
+            assert blank <= DRAWN_STD
+            served.show_only(layer)
+            if layer is Layer.ERRORS:  # 18 segments, 2 px thin: far from blank, though below DRAWN_STD
+                time.sleep(3.0)
+                assert canvas_std(browser.screenshot()) > blank + 1.0, "the error segments are not drawn"
+            else:
+                assert canvas_std(wait_for_canvas(browser, drawn=True)) > DRAWN_STD, f"{layer.value} is not drawn"
+    finally:
+        set_value(served.controls.show_points, True)
+        served.show_only(Layer.MEASURED)

@@ -31,7 +31,9 @@ from pivot_testbed.viewer.layers import (
     frustum_instances,
     frustum_selection,
     frustum_shape,
+    frustum_vertices,
     image_quads,
+    pick_frustum,
     pick_quad,
     point_subset,
     trajectory_poses,
@@ -229,6 +231,36 @@ def test_pick_quad_takes_the_nearest_hit() -> None:
     quads = np.stack([square + np.array([0, 0, 5.0]), square + np.array([0, 0, 2.0])])
     assert pick_quad((0.2, 0.3, 0.0), (0, 0, 1.0), quads) == 1
     assert pick_quad((3.0, 0.0, 0.0), (0, 0, 1.0), quads) is None
+
+
+def test_frustum_vertices_and_picking_a_frustum(trajectory: Trajectory) -> None:
+    poses = trajectory_poses(trajectory)
+    instances = frustum_instances(poses, PoseSource.OPTIMIZED, np.arange(8))
+    shape = frustum_shape(trajectory, PoseSource.OPTIMIZED)
+    vertices = frustum_vertices(instances, shape, depth_m=2.0)
+    assert vertices.shape == (6, 5, 3)
+    np.testing.assert_allclose(vertices[:, 0], instances.positions_m)
+    np.testing.assert_allclose(vertices[:, 1:], image_quads(instances, shape, depth_m=2.0))
+    depths = np.einsum("mki,mi->mk", vertices[:, 1:] - vertices[:, :1], instances.rotations[:, :, 2])
+    np.testing.assert_allclose(depths, 2.0)  # the image plane lies 2 m along each optical axis
+    for index in (0, 3, 5):
+        apex, top_left, top_right = vertices[index, 0], vertices[index, 1], vertices[index, 2]
+        side = (apex + top_left + top_right) / 3.0  # the centre of the top side
+        normal = np.cross(top_left - apex, top_right - apex)
+        origin = side + 0.5 * normal / np.linalg.norm(normal)
+        assert pick_frustum(origin, side - origin, vertices) == index  # through the side
+        below = vertices[index, 1:].mean(axis=0)  # the image centre, hit from behind the camera
+        assert pick_frustum(2 * apex - below, below - apex, vertices) == index
+    assert pick_frustum((0, 0, 0), (1, 0, 0), np.zeros((0, 5, 3))) is None
+
+
+def test_a_ray_through_no_frustum_picks_the_nearest_edge() -> None:
+    """A click on a wireframe, which the browser hits within a tolerance, passes beside the frustum."""
+    unit = np.array([[0.0, 0, 0], [-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]])  # apex, image plane at z = 1
+    vertices = np.stack([unit, unit + np.array([10.0, 0, 0])])
+    assert pick_frustum((1.02, -5.0, 1.0), (0, 1.0, 0), vertices) == 0  # 2 cm right of frustum 0's image plane
+    assert pick_frustum((8.9, -5.0, 1.0), (0, 1.0, 0), vertices) == 1  # 10 cm left of frustum 1's
+    assert pick_frustum((0.5, -5.0, 0.6), (0, 1.0, 0), vertices) == 0  # through frustum 0's sides
 
 
 def test_camera_extent() -> None:

@@ -1,4 +1,4 @@
-"""Thumbnails (decoding, placeholders, atlases) and the textured-quads GLB that carries them."""
+"""Thumbnails (decoding, placeholders, atlases), the textured-quads GLB that carries them, the coloured GLBs."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import pytest
 import trimesh
 from PIL import Image
 
-from pivot_testbed.viewer.glb import encode_jpeg, textured_quads_glb
+from pivot_testbed.viewer.glb import colored_glb, encode_jpeg, srgb_to_linear, textured_quads_glb
 from pivot_testbed.viewer.thumbnails import (
     PLACEHOLDER_GREY,
     ThumbnailCache,
@@ -21,6 +21,7 @@ from pivot_testbed.viewer.thumbnails import (
     pack_atlases,
     thumbnail_size,
 )
+from tests.viewer.conftest import read_colored_glb
 
 
 @pytest.fixture()
@@ -99,3 +100,24 @@ def test_glb_holds_textured_quads() -> None:
     np.testing.assert_allclose(mesh.visual.uv[:4, 0], [0.0, 0.5, 0.5, 0.0])
     with pytest.raises(ValueError):
         textured_quads_glb(np.zeros((0, 4, 3)), np.zeros((0, 4)), jpeg)
+
+
+def test_colored_glb_holds_translucent_triangles_or_lines() -> None:
+    vertices = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=float)
+    colors = np.array([[255, 0, 0], [0, 255, 0], [0, 0, 255], [128, 128, 128]], dtype=np.uint8)
+    filled = read_colored_glb(colored_glb(vertices, colors, np.array([[0, 1, 2], [0, 2, 3]]), "triangles", 0.35))
+    assert filled.mode == "triangles" and filled.blended and filled.opacity == pytest.approx(0.35)
+    np.testing.assert_allclose(filled.positions, vertices)
+    np.testing.assert_array_equal(filled.indices, [0, 1, 2, 0, 2, 3])
+    np.testing.assert_allclose(filled.colors, srgb_to_linear(colors))
+    assert filled.colors[3, 0] == pytest.approx(0.2159, abs=1e-4)  # sRGB 128 is linear 0.216
+    lines = read_colored_glb(colored_glb(vertices, colors, np.array([[0, 1], [1, 2], [2, 3], [3, 0]]), "lines"))
+    assert lines.mode == "lines" and not lines.blended and lines.opacity == 1.0
+    np.testing.assert_array_equal(lines.indices, [0, 1, 1, 2, 2, 3, 3, 0])
+    mesh = next(iter(trimesh.load(io.BytesIO(colored_glb(vertices, colors, np.array([[0, 1, 2]]), "triangles")),
+                                  file_type="glb", process=False).geometry.values()))  # fmt: skip
+    assert mesh.vertices.shape == (4, 3) and mesh.faces.tolist() == [[0, 1, 2]]  # another reader agrees
+    with pytest.raises(ValueError):
+        colored_glb(vertices, colors, np.array([[0, 1, 7]]), "triangles")  # an index past the vertices
+    with pytest.raises(ValueError):
+        colored_glb(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.uint8), np.zeros((0, 2)), "lines")

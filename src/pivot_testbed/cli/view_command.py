@@ -16,7 +16,9 @@ def view(
     scene_path: SceneArg,
     port: Annotated[int, typer.Option(help="Port to serve on (0: any free port; a taken port moves up).")] = 8080,
     host: Annotated[str, typer.Option(help="Interface to bind; 0.0.0.0 lets other machines connect.")] = LOCALHOST,
-    point_budget: Annotated[int, typer.Option(help="Most points drawn (a fixed random sample).", min=0)] = 1_000_000,
+    point_budget: Annotated[
+        int, typer.Option(help="Most points drawn at first (a fixed random sample; the slider raises it).", min=0)
+    ] = 300_000,  # ViewerConfig.point_budget (viser is imported only when the viewer starts)
     frustum_budget: Annotated[int, typer.Option(help="Most frames drawn with frustums.", min=0)] = 2_000,
 ) -> None:
     """Open a scene in the browser: points, measured / optimized (/ true) frustums, errors and statistics."""
@@ -27,8 +29,10 @@ def view(
     if host != LOCALHOST:
         typer.echo(f"warning: serving on {host}: anyone who can reach this machine can open the viewer", err=True)
     typer.echo(f"pivot view: {viewer.data.scene.name!r} at {viewer.url} (Ctrl+C to stop)")
+    stop = threading.Event()
     try:
-        threading.Event().wait()
+        while not stop.wait(0.5):  # a timed wait: an untimed one can miss Ctrl+C while background threads run
+            pass
     except KeyboardInterrupt:
         typer.echo("stopping")
     finally:

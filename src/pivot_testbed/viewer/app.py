@@ -1,9 +1,10 @@
 """The viewer itself: one viser server showing one scene, and what its controls do.
 
-Scene graph (ENU world, metres, +z up): `/points` (the sparse cloud, at most the point budget),
-`/trajectories/<name>/...` (each trajectory's frames, see `viewer.frame_nodes`) and `/selected` (the
-clicked frame), so a scene of any size is a few dozen scene nodes. The page is usable once the points,
-frustums and tables are in; thumbnails and charts follow from background threads.
+Scene graph (ENU world, metres, +z up): `/points` (the sparse cloud, at most the point budget, as
+offsets from the cloud's centre, float16 where that is precise enough), `/trajectories/<name>/...` (each
+trajectory's frames, see `viewer.frame_nodes`) and `/selected` (the clicked frame), so a scene of any
+size is a few dozen scene nodes. The page is usable once the points, frustums and tables are in;
+thumbnails, then the charts, follow from a background thread.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import viser
@@ -22,7 +23,7 @@ import viser
 from pivot_testbed.scene.enums import PoseSource
 from pivot_testbed.viewer.controls import Controls, Layer, build_controls, set_value
 from pivot_testbed.viewer.figures import colorbar_image
-from pivot_testbed.viewer.frame_nodes import TrajectoryNodes
+from pivot_testbed.viewer.frame_nodes import FrustumLayer, TrajectoryNodes
 from pivot_testbed.viewer.layers import (
     TRUE_POSE_RGB,
     ColorArray,
@@ -57,6 +58,8 @@ POINT_SIZE_FRACTION = 0.001
 """Default point size as a fraction of the diagonal of the cloud's 1-99 percentile box."""
 SELECTED_RGB: Rgb = (255, 0, 64)
 FRAME_IMAGE_LONG_SIDE_PX = 480
+FLOAT16_MAX_ERROR_POINTS = 0.25
+"""float16 positions are used when their rounding error stays under this fraction of the default point size."""
 SELECTION_SOURCES = (PoseSource.OPTIMIZED, PoseSource.MEASURED, PoseSource.TRUE)
 """The pose a selected frame is marked at: the first it has."""
 
@@ -69,8 +72,11 @@ class ViewerConfig:
     """Interface to bind; localhost unless told otherwise."""
     port: int = 8080
     """Port to bind (0: any free port); viser moves to the next free one if it is taken."""
-    point_budget: int = 1_000_000
-    """At most this many points are drawn (a fixed random sample)."""
+    point_budget: int = 300_000
+    """At most this many points are drawn at first (a fixed random sample); the point budget control raises it."""
+    point_precision: Literal["auto", "float32"] = "auto"
+    """How point positions are sent: "auto" sends them as float16 offsets from the cloud's centre when that
+    rounds no coordinate by more than a quarter of the default point size (`half_precision_ok`), else float32."""
     frustum_budget: int = 2_000
     """At most this many frames get frustums (spread evenly over each trajectory)."""
     thumbnail_px: int = THUMBNAIL_LONG_SIDE_PX
@@ -88,6 +94,21 @@ def _robust_diagonal_m(positions_m: FloatArray, sample: int = 100_000) -> float:
         return 0.0
     low, high = np.percentile(positions_m[:: max(1, len(positions_m) // sample)], [1.0, 99.0], axis=0)
     return float(np.linalg.norm(high - low))
+
+
+def half_precision_ok(offsets_m: FloatArray, point_size_m: float) -> bool:
+    """Whether (N, 3) offsets from a centre survive float16: in range, no coordinate rounded by over a quarter point.
+
+    float16 rounds a value in [2^e, 2^(e+1)) to a multiple of 2^(e-10), so by at most 2^(e-11): about
+    1/2048 of the coordinate, largest for the largest one.
+    """
+    if len(offsets_m) == 0:
+        return True
+    largest = float(np.abs(offsets_m).max())
+    if not np.isfinite(largest) or largest >= 65504.0:
+        return False
+    rounding_m = 2.0 ** (np.floor(np.log2(largest)) - 11.0) if largest > 0 else 0.0
+    return bool(rounding_m <= FLOAT16_MAX_ERROR_POINTS * point_size_m)
 
 
 class SceneViewer:
@@ -116,9 +137,19 @@ class SceneViewer:
         self.point_count = 0 if cloud is None else len(cloud)
         cloud_diagonal_m = 0.0 if cloud is None else _robust_diagonal_m(cloud.positions_m)
         self.point_size_m = POINT_SIZE_FRACTION * (cloud_diagonal_m or diagonal_m or 100.0)
+        self.point_centre_m = np.zeros(3)
+        self.point_precision: Literal["float16", "float32"] = "float32"
+        if cloud is not None and len(cloud):
+            low, high = cloud.positions_m.min(axis=0), cloud.positions_m.max(axis=0)
+            self.point_centre_m = (low + high) / 2.0
+            half_extent = np.maximum(np.abs(low - self.point_centre_m), np.abs(high - self.point_centre_m))
+            if config.point_precision == "auto" and half_precision_ok(half_extent[None], self.point_size_m):
+                self.point_precision = "float16"
         self.unreadable_images = 0
         self._thumbnail_cache = ThumbnailCache()
-        self._background = ThreadPoolExecutor(max_workers=2, thread_name_prefix="pivot-viewer")
+        # One worker: the thumbnails of the initial view come first, then the charts (they share 2 cores with
+        # the browser, and the scene matters first).
+        self._background = ThreadPoolExecutor(max_workers=1, thread_name_prefix="pivot-viewer")
         self._thumbnail_job: Future[None] | None = None
         self._charts_job: Future[None] | None = None
         self._generation = 0
@@ -210,12 +241,13 @@ class SceneViewer:
         with self._lock:
             self._points = self.server.scene.add_point_cloud(
                 "/points",
-                cloud.positions_m[indices].astype(np.float32),
+                cloud.positions_m[indices] - self.point_centre_m,
                 cloud.colors_rgb[indices],
                 point_size=float(self.controls.point_size_m.value),
                 point_shape="circle",
-                precision="float32",
+                precision=self.point_precision,
                 point_shading="flat",
+                position=self.point_centre_m,
                 visible=bool(self.controls.show_points.value),
             )
         self.controls.points_status.content = f"showing {len(indices):,} of {len(cloud):,} points"
@@ -385,6 +417,10 @@ class SceneViewer:
     def layer_node(self, trajectory: str, layer: Layer) -> viser.SceneNodeHandle | None:
         """The scene node of a trajectory's layer (None when that layer has nothing to draw)."""
         return self._views[trajectory].nodes.get(layer)
+
+    def frustum_layer(self, trajectory: str, layer: Layer) -> FrustumLayer | None:
+        """A trajectory's drawn pose layer (its frames, colours, depth and node); None when it draws nothing."""
+        return self._views[trajectory].frustums.get(layer)
 
     def thumbnail_nodes(self, trajectory: str) -> list[viser.GlbHandle]:
         return [a.node for a in self._views[trajectory].atlases if a.node is not None]

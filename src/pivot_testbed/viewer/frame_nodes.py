@@ -1,9 +1,16 @@
 """One trajectory's frames in the viser scene graph: a node per pose layer, the error segments, the thumbnails.
 
-Under `/trajectories/<name>/`: `optimized` (filled frustums, one instanced mesh), `measured` and `true`
-(wireframe frustums, one instanced mesh each), `errors` (measured -> optimized centre segments, one
-line-segments node) and `thumbnails/<k>` (the frames' images on the optimized frustums' image planes, one
-textured mesh per atlas). Colours, visibility and the frame budget are decided by `viewer.app`.
+Under `/trajectories/<name>/`: `optimized` (filled frustums), `measured` and `true` (wireframe frustums),
+each one unlit GLB mesh of all the layer's frustums with a colour per frame (`glb.colored_glb`);
+`errors` (measured -> optimized centre segments, one line-segments node) and `thumbnails/<k>` (the
+frames' images on the optimized frustums' image planes, one textured GLB per atlas). A click on a layer
+names its frame by intersecting the click ray with the layer's frustums (`layers.pick_frustum`).
+Colours, visibility and the frame budget are decided by `viewer.app`.
+
+Why GLB meshes rather than viser's instanced `add_batched_meshes_simple`: with software WebGL (headless
+Chromium, SwiftShader) 2,000 lit instanced frustums per layer cost 0.5-0.8 s of GPU time per frame
+against 0.05-0.08 s as unlit GLB triangles or lines (`benchmarks/viewer_load.py`), and the viewer
+renders a frame at least once a second.
 """
 
 from __future__ import annotations
@@ -19,8 +26,10 @@ import viser
 from pivot_testbed.scene.enums import PoseSource
 from pivot_testbed.scene.model import Trajectory
 from pivot_testbed.viewer.controls import Layer
-from pivot_testbed.viewer.glb import encode_jpeg, textured_quads_glb
+from pivot_testbed.viewer.glb import colored_glb, encode_jpeg, textured_quads_glb
 from pivot_testbed.viewer.layers import (
+    FRUSTUM_EDGES,
+    FRUSTUM_SIDES,
     ColorArray,
     FloatArray,
     FrustumInstances,
@@ -30,18 +39,55 @@ from pivot_testbed.viewer.layers import (
     correction_segments,
     frustum_instances,
     frustum_shape,
+    frustum_vertices,
     image_quads,
+    pick_frustum,
     pick_quad,
 )
 from pivot_testbed.viewer.thumbnails import ImageArray, pack_atlases, thumbnail_size
 
 LAYER_SOURCE = {Layer.OPTIMIZED: PoseSource.OPTIMIZED, Layer.MEASURED: PoseSource.MEASURED, Layer.TRUE: PoseSource.TRUE}
 FRUSTUM_LAYERS = (Layer.OPTIMIZED, Layer.MEASURED, Layer.TRUE)
+FILLED_LAYERS = (Layer.OPTIMIZED,)
+"""Layers drawn as filled (translucent) frustums; the others are wireframes."""
 FILLED_OPACITY = 0.35
 SEGMENT_THICKNESS_PX = 2.0
 
 FrameClick = Callable[[int, "viser.ClientHandle | None"], None]
 """Called with the index (in the trajectory) of a clicked frame and the client that clicked."""
+
+
+@dataclass(eq=False)
+class FrustumLayer:
+    """One pose layer's frustums as drawn: which frames, how deep, in which colours, and its scene node."""
+
+    layer: Layer
+    instances: FrustumInstances
+    shape: FrustumShape
+    size_m: float
+    colors: ColorArray
+    """(M, 3) uint8, one per frustum, in `instances` order."""
+    node: viser.SceneNodeHandle | None = None
+    vertices_m: FloatArray = field(default_factory=lambda: np.zeros((0, 5, 3)))
+    """(M, 5, 3) world vertices (apex, then image-plane corners), as last sent."""
+
+    @property
+    def filled(self) -> bool:
+        return self.layer in FILLED_LAYERS
+
+    def __len__(self) -> int:
+        return len(self.instances)
+
+    def glb(self) -> bytes:
+        """The layer as one unlit GLB: the frustums' sides (filled) or edges (wireframe), coloured per frame."""
+        self.vertices_m = frustum_vertices(self.instances, self.shape, self.size_m)
+        count = len(self.instances)
+        base = 5 * np.arange(count, dtype=np.int64)[:, None, None]
+        colors = np.repeat(self.colors, 5, axis=0)
+        vertices = self.vertices_m.reshape(-1, 3)
+        if self.filled:
+            return colored_glb(vertices, colors, base + FRUSTUM_SIDES[None], "triangles", FILLED_OPACITY)
+        return colored_glb(vertices, colors, base + FRUSTUM_EDGES[None], "lines")
 
 
 @dataclass(eq=False)
@@ -67,6 +113,7 @@ class TrajectoryNodes:
         self.selection: IntArray = np.zeros(0, dtype=np.int64)
         self.instances: dict[PoseSource, FrustumInstances] = {}
         self.segment_frames: IntArray = np.zeros(0, dtype=np.int64)
+        self.frustums: dict[Layer, FrustumLayer] = {}
         self.nodes: dict[Layer, viser.SceneNodeHandle] = {}
         self.atlases: list[ThumbnailAtlas] = []
 
@@ -92,31 +139,15 @@ class TrajectoryNodes:
         """Replace every node (thumbnails included: they come back with `show_thumbnails`) for `selection`."""
         for node in [*self.nodes.values(), *(a.node for a in self.atlases if a.node is not None)]:
             node.remove()
-        self.nodes, self.atlases, self.selection = {}, [], selection
+        self.nodes, self.frustums, self.atlases, self.selection = {}, {}, [], selection
         for layer in FRUSTUM_LAYERS:
             source = LAYER_SOURCE[layer]
             instances = self.instances[source] = frustum_instances(self.poses, source, selection)
             if len(instances) == 0 or layer not in layers:
                 continue
-            vertices, faces = self.shapes[source].mesh()
-            node = self._scene_api.add_batched_meshes_simple(
-                f"{self.root}/{layer.value}",
-                vertices,
-                faces,
-                batched_wxyzs=instances.wxyz,
-                batched_positions=instances.positions_m,
-                batched_scales=np.full(len(instances), size_m),
-                batched_colors=colors(layer, instances.frame_indices),
-                wireframe=layer is not Layer.OPTIMIZED,
-                opacity=FILLED_OPACITY if layer is Layer.OPTIMIZED else None,
-                side="double",
-                lod="off",
-                cast_shadow=False,
-                receive_shadow=False,
-                visible=visible(layer),
-            )
-            node.on_click(partial(self._clicked, instances, on_click))
-            self.nodes[layer] = node
+            drawn = FrustumLayer(layer, instances, self.shapes[source], size_m, colors(layer, instances.frame_indices))
+            self.nodes[layer] = self._add_frustum_layer(drawn, visible(layer), on_click)
+            self.frustums[layer] = drawn
         self.segment_frames, segments = correction_segments(self.poses, selection)
         if len(segments):
             self.nodes[Layer.ERRORS] = self._scene_api.add_line_segments(
@@ -128,9 +159,24 @@ class TrajectoryNodes:
                 visible=visible(Layer.ERRORS),
             )
 
+    def _add_frustum_layer(self, drawn: FrustumLayer, visible: bool, on_click: FrameClick) -> viser.SceneNodeHandle:
+        """Send a pose layer's frustums as one node, which names the clicked frame."""
+        node = self._scene_api.add_glb(
+            f"{self.root}/{drawn.layer.value}", drawn.glb(), cast_shadow=False, receive_shadow=False, visible=visible
+        )
+        node.on_click(partial(self._clicked_frustum, drawn, on_click))
+        drawn.node = node
+        return node
+
+    def _update_frustum_layer(self, drawn: FrustumLayer) -> None:
+        """Send a pose layer's new colours or size (the node stays, with its visibility and click handler)."""
+        if isinstance(drawn.node, viser.GlbHandle):
+            drawn.node.glb_data = drawn.glb()
+
     @staticmethod
-    def _clicked(instances: FrustumInstances, on_click: FrameClick, event: viser.SceneNodePointerEvent) -> None:
-        frame_index = clicked_frame(instances, event.instance_index)
+    def _clicked_frustum(drawn: FrustumLayer, on_click: FrameClick, event: viser.SceneNodePointerEvent) -> None:
+        index = pick_frustum(event.ray_origin, event.ray_direction, drawn.vertices_m)
+        frame_index = clicked_frame(drawn.instances, index)
         if frame_index is not None:
             on_click(frame_index, event.client)
 
@@ -145,18 +191,19 @@ class TrajectoryNodes:
 
     def set_colors(self, layer: Layer, colors: ColorArray) -> None:
         """Colour a layer's frames ((M, 3) uint8, in `frame_indices(layer)` order)."""
+        drawn = self.frustums.get(layer)
+        if drawn is not None:
+            drawn.colors = colors
+            self._update_frustum_layer(drawn)
         node = self.nodes.get(layer)
-        if isinstance(node, viser.BatchedMeshHandle):
-            node.batched_colors = colors
-        elif isinstance(node, viser.LineSegmentsHandle):
+        if isinstance(node, viser.LineSegmentsHandle):
             node.colors = np.repeat(colors[:, None, :], 2, axis=1)
 
     def set_size(self, size_m: float, on_click: FrameClick) -> None:
         """Draw the frustums `size_m` deep; the thumbnails move to the new image planes."""
-        for layer in FRUSTUM_LAYERS:
-            node = self.nodes.get(layer)
-            if isinstance(node, viser.BatchedMeshHandle):
-                node.batched_scales = np.full(len(self.instances[LAYER_SOURCE[layer]]), size_m)
+        for drawn in self.frustums.values():
+            drawn.size_m = size_m
+            self._update_frustum_layer(drawn)
         for index, atlas in enumerate(self.atlases):
             self._add_atlas(index, atlas, size_m, on_click)
 
@@ -213,7 +260,7 @@ class TrajectoryNodes:
 
 
 def clicked_frame(instances: FrustumInstances, instance_index: int | None) -> int | None:
-    """The frame (index in its trajectory) of a clicked instance of a batched layer, if the click names one."""
+    """The frame (index in its trajectory) of a picked instance of a layer, if the pick names one."""
     if instance_index is None or not 0 <= instance_index < len(instances):
         return None
     return int(instances.frame_indices[instance_index])

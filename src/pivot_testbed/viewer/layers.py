@@ -261,6 +261,12 @@ def point_subset(count: int, budget: int, seed: int = 0) -> IntArray:
 # Geometry of the layers.
 
 
+FRUSTUM_SIDES = np.array([[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 1]], dtype=np.int64)
+"""The four side triangles of a frustum, indices into its `frustum_vertices` (apex 0, then the corners)."""
+FRUSTUM_EDGES = np.array([[0, 1], [0, 2], [0, 3], [0, 4], [1, 2], [2, 3], [3, 4], [4, 1]], dtype=np.int64)
+"""The eight edges of a frustum's wireframe, indices into its `frustum_vertices`."""
+
+
 @dataclass(frozen=True, eq=False)
 class FrustumInstances:
     """The frustums of one pose layer: which frames, and their world-from-camera rotation and centre."""
@@ -279,7 +285,7 @@ class FrustumInstances:
 
 
 def frustum_instances(poses: TrajectoryPoses, source: PoseSource, selection: IntArray) -> FrustumInstances:
-    """The frames of `selection` that have a `source` pose, as instances for a batched frustum mesh."""
+    """The frames of `selection` that have a `source` pose, with their rotations and centres."""
     chosen = selection[poses.has(source)[selection]]
     matrices = poses.world_from_cam[source][chosen]
     rotations = matrices[:, :3, :3]
@@ -315,8 +321,7 @@ class FrustumShape:
     def mesh(self) -> tuple[FloatArray, NDArray[np.uint32]]:
         """Vertices (5, 3) (apex, then the corners) and the four side faces (4, 3); the image plane is open."""
         vertices = np.vstack([np.zeros((1, 3)), self.corners_cam])
-        faces = np.array([[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 1]], dtype=np.uint32)
-        return vertices, faces
+        return vertices, FRUSTUM_SIDES.astype(np.uint32)
 
 
 def frustum_shape(trajectory: Trajectory, source: PoseSource) -> FrustumShape:
@@ -348,28 +353,75 @@ def image_quads(instances: FrustumInstances, shape: FrustumShape, depth_m: float
     return np.einsum("mij,kj->mki", instances.rotations, corners) + instances.positions_m[:, None, :]
 
 
+def frustum_vertices(instances: FrustumInstances, shape: FrustumShape, depth_m: float) -> FloatArray:
+    """(M, 5, 3) world vertices of each frustum `depth_m` deep: the camera centre, then the image-plane corners."""
+    return np.concatenate([instances.positions_m[:, None, :], image_quads(instances, shape, depth_m)], axis=1)
+
+
+def _ray_hits(origin: FloatArray, direction: FloatArray, v0: FloatArray, v1: FloatArray, v2: FloatArray) -> FloatArray:
+    """Ray parameter of the hit on each of M triangles (Moller-Trumbore), inf where the ray misses."""
+    e1, e2 = v1 - v0, v2 - v0
+    p = np.cross(direction, e2)
+    det = np.einsum("mi,mi->m", e1, p)
+    ok = np.abs(det) > 1e-12
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s = origin - v0
+    u = np.einsum("mi,mi->m", s, p) * inv
+    q = np.cross(s, e1)
+    v = (q @ direction) * inv
+    t = np.einsum("mi,mi->m", e2, q) * inv
+    hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)
+    return np.where(hit, t, np.inf)
+
+
 def pick_quad(ray_origin: Sequence[float], ray_direction: Sequence[float], quads: FloatArray) -> int | None:
     """Index of the nearest (M, 4, 3) quad a ray hits (two triangles each, Moller-Trumbore), or None."""
     if len(quads) == 0:
         return None
     origin = np.asarray(ray_origin, dtype=np.float64)
     direction = np.asarray(ray_direction, dtype=np.float64)
-    best = np.full(len(quads), np.inf)
-    for a, b, c in ((0, 1, 2), (0, 2, 3)):
-        v0, e1, e2 = quads[:, a], quads[:, b] - quads[:, a], quads[:, c] - quads[:, a]
-        p = np.cross(direction, e2)
-        det = np.einsum("mi,mi->m", e1, p)
-        ok = np.abs(det) > 1e-12
-        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-        s = origin - v0
-        u = np.einsum("mi,mi->m", s, p) * inv
-        q = np.cross(s, e1)
-        v = (q @ direction) * inv
-        t = np.einsum("mi,mi->m", e2, q) * inv
-        hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)
-        best = np.where(hit & (t < best), t, best)
+    best = np.minimum(
+        _ray_hits(origin, direction, quads[:, 0], quads[:, 1], quads[:, 2]),
+        _ray_hits(origin, direction, quads[:, 0], quads[:, 2], quads[:, 3]),
+    )
     index = int(np.argmin(best))
     return index if np.isfinite(best[index]) else None
+
+
+def _ray_segment_distances(origin: FloatArray, direction: FloatArray, a: FloatArray, b: FloatArray) -> FloatArray:
+    """Distance between a ray and each of K segments a -> b ((K, 3) each)."""
+    d = direction / max(float(np.linalg.norm(direction)), 1e-12)
+    u = b - a
+    uu = np.maximum(np.einsum("ki,ki->k", u, u), 1e-24)
+    ud = u @ d
+    w = a - origin
+    wd, uw = w @ d, np.einsum("ki,ki->k", u, w)
+    denominator = uu - ud**2
+    s = np.clip(np.where(denominator > 1e-12, (ud * wd - uw) / np.maximum(denominator, 1e-12), 0.0), 0.0, 1.0)
+    t = np.maximum((w + s[:, None] * u) @ d, 0.0)
+    s = np.clip(np.einsum("ki,ki->k", origin + t[:, None] * d - a, u) / uu, 0.0, 1.0)
+    return np.asarray(np.linalg.norm(a + s[:, None] * u - (origin + t[:, None] * d), axis=1))
+
+
+def pick_frustum(ray_origin: Sequence[float], ray_direction: Sequence[float], vertices: FloatArray) -> int | None:
+    """Index of the (M, 5, 3) frustum a click ray picks, or None when there are none.
+
+    The nearest frustum whose sides or image plane the ray passes through; if it passes through none
+    (a click on a wireframe, which the browser hits within a tolerance), the one whose edges it passes
+    closest to.
+    """
+    if len(vertices) == 0:
+        return None
+    origin = np.asarray(ray_origin, dtype=np.float64)
+    direction = np.asarray(ray_direction, dtype=np.float64)
+    triangles = [*FRUSTUM_SIDES, (1, 2, 3), (1, 3, 4)]
+    best = np.min([_ray_hits(origin, direction, *(vertices[:, k] for k in tri)) for tri in triangles], axis=0)
+    index = int(np.argmin(best))
+    if np.isfinite(best[index]):
+        return index
+    edges = vertices[:, FRUSTUM_EDGES]  # (M, 8, 2, 3)
+    distances = _ray_segment_distances(origin, direction, edges[:, :, 0].reshape(-1, 3), edges[:, :, 1].reshape(-1, 3))
+    return int(np.argmin(distances.reshape(len(vertices), -1).min(axis=1)))
 
 
 def camera_extent(trajectories: Sequence[TrajectoryPoses]) -> tuple[FloatArray, float]:
