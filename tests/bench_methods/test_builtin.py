@@ -121,20 +121,22 @@ def test_same_seed_same_bytes_computed_afresh_or_from_the_cache(
 def test_the_cache_key_follows_images_cameras_options_and_seed(clean_run: TrainedRun, tmp_path: Path) -> None:
     model = read_model(clean_run.export)
     images = clean_run.export / IMAGES
-    key = matching_key(model, images, SparseOptions(), seed=0)
-    assert matching_key(model, images, SparseOptions(max_reprojection_error_px=2.0), seed=0) == key  # triangulation
-    assert matching_key(model, images, SparseOptions(max_num_features=1024), seed=0) != key
-    assert matching_key(model, images, SparseOptions(), seed=1) != key
     features = features_key(model, images, SparseOptions())
+    key = matching_key(model, features, SparseOptions(), seed=0)
+    triangulation_only = SparseOptions(max_reprojection_error_px=2.0)
+    assert features_key(model, images, triangulation_only) == features
+    assert matching_key(model, features, triangulation_only, seed=0) == key
+    assert features_key(model, images, SparseOptions(max_num_features=1024)) != features
+    assert matching_key(model, features, SparseOptions(exhaustive_max_images=4), seed=0) != key
+    assert matching_key(model, features, SparseOptions(), seed=1) != key
     camera = next(iter(model.cameras.values()))
     camera.params = camera.params * 1.01  # other intrinsics: other verified geometries, the same features
-    assert matching_key(model, images, SparseOptions(), seed=0) != key
+    assert matching_key(model, features, SparseOptions(), seed=0) != key
     assert features_key(model, images, SparseOptions()) == features
     shutil.copytree(images, tmp_path / "images")
     first = sorted((tmp_path / "images").iterdir())[0]
     first.write_bytes(first.read_bytes() + b"\0")  # another image
     camera.params = camera.params / 1.01
-    assert matching_key(model, tmp_path / "images", SparseOptions(), seed=0) != key
     assert features_key(model, tmp_path / "images", SparseOptions()) != features
 
 

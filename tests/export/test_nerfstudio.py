@@ -145,7 +145,7 @@ def test_images_are_hard_linked_else_copied(tmp_path: Path, scene_dir: Path, mon
     def no_link(source: object, target: object) -> None:
         raise OSError("cross-device link")
 
-    monkeypatch.setattr("pivot_testbed.export.images.os.link", no_link)
+    monkeypatch.setattr("pivot_testbed.fsutil.os.link", no_link)
     copied = _export(scene_dir, tmp_path / "copied", "OO")
     assert copied.manifest["images"]["copied"] == len(copied.frames)
     image = copied.frames[0]

@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import hashlib
 import math
-import os
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -56,7 +55,7 @@ from pivot_testbed.compat.v1_scene import (
     read_v1_scene,
 )
 from pivot_testbed.distance.scene_matrix import scene_translation_scale_m
-from pivot_testbed.fsutil import check_target, staged_folder
+from pivot_testbed.fsutil import check_target, link_or_copy, staged_folder
 from pivot_testbed.geometry.frames import ENU_FROM_NED, enu_from_ned_pose, invert_pose, opencv_from_opengl_pose
 from pivot_testbed.geometry.rotations import geodesic_angle_deg
 from pivot_testbed.process.stats_stage import run_stats_stage
@@ -303,15 +302,6 @@ def convert_v1_scene(v1: V1Scene, name: str, origin: GeodeticOrigin | None = Non
     return Scene.model_validate(out.model_dump()), warnings
 
 
-def _link_or_copy(source: str | os.PathLike[str], target: str | os.PathLike[str]) -> None:
-    """Hard-link `source` to `target`, else copy it (another file system, or links not allowed)."""
-    Path(target).parent.mkdir(parents=True, exist_ok=True)
-    try:
-        os.link(source, target)
-    except OSError:
-        shutil.copy2(source, target)
-
-
 def read_points_enu(path: Path) -> PointCloud:
     """A v1 point cloud (NED world) with its positions in the ENU world."""
     try:
@@ -413,7 +403,7 @@ def import_v1_scene(
     with staged_folder(target, overwrite) as staging:
         for trajectory, v1_trajectory in zip(scene.trajectories, v1.trajectories, strict=True):
             for frame, v1_frame in zip(trajectory.frames, v1_trajectory.frames, strict=True):
-                _link_or_copy(v1_frame.image, staging / frame.image)
+                link_or_copy(v1_frame.image, staging / frame.image)
         if cloud is not None:
             write_points_ply(staging / POINTS_FILE, cloud)
         if model is not None:
@@ -424,8 +414,8 @@ def import_v1_scene(
         kept.mkdir()
         shutil.copy2(v1.file, kept / SCENE_DATA_FILE)
         if v1.pointcloud is not None:
-            _link_or_copy(v1.pointcloud, kept / v1.pointcloud.relative_to(v1.folder))
+            link_or_copy(v1.pointcloud, kept / v1.pointcloud.relative_to(v1.folder))
         if (v1.folder / COLMAP_DIR).is_dir():
-            shutil.copytree(v1.folder / COLMAP_DIR, kept / COLMAP_DIR, copy_function=_link_or_copy)
+            shutil.copytree(v1.folder / COLMAP_DIR, kept / COLMAP_DIR, copy_function=link_or_copy)
         save_scene(scene, staging)
     return ImportResult(target, scene, tuple(warnings))

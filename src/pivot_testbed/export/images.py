@@ -8,13 +8,12 @@ that exact, the right and bottom `w mod n`, `h mod n` pixels are cut and every n
 
 from __future__ import annotations
 
-import os
-import shutil
 from enum import StrEnum
 from pathlib import Path
 
 from PIL import Image
 
+from pivot_testbed import fsutil
 from pivot_testbed.scene.model import Intrinsics
 
 JPEG_QUALITY = 95
@@ -30,13 +29,7 @@ class Placement(StrEnum):
 
 def link_or_copy(source: Path, target: Path) -> Placement:
     """Hard-link `source` at `target`; copy it where links are impossible (another file system, no support)."""
-    target.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        os.link(source, target)
-        return Placement.LINKED
-    except OSError:
-        shutil.copy2(source, target)
-        return Placement.COPIED
+    return Placement.LINKED if fsutil.link_or_copy(source, target) else Placement.COPIED
 
 
 def image_size(path: Path) -> tuple[int, int]:

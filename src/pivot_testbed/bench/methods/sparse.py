@@ -27,9 +27,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import shutil
-import tempfile
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -39,6 +37,7 @@ import numpy as np
 import pycolmap
 from numpy.typing import NDArray
 
+from pivot_testbed.fsutil import atomic_open
 from pivot_testbed.geometry.frames import invert_pose
 from pivot_testbed.metrics.weights import cache_dir
 
@@ -181,15 +180,16 @@ def features_key(model: pycolmap.Reconstruction, image_dir: Path, options: Spars
     return _digest({"pycolmap": pycolmap.__version__, "images": images, "options": extraction})
 
 
-def matching_key(model: pycolmap.Reconstruction, image_dir: Path, options: SparseOptions, seed: int) -> str:
-    """What the database after matching depends on: the features, the cameras (verification uses them), the
-    matching options, the seed, and the camera centres when spatial matching uses them."""
+def matching_key(model: pycolmap.Reconstruction, features: str, options: SparseOptions, seed: int) -> str:
+    """What the database after matching depends on: the features (their `features_key`), the cameras
+    (verification uses them), the matching options, the seed, and the camera centres when spatial matching
+    uses them."""
     cameras = [
         [i, c.model.name, c.width, c.height, c.params.tolist(), c.has_prior_focal_length]
         for i, c in sorted(model.cameras.items())
     ]
     document: dict[str, Any] = {
-        "features": features_key(model, image_dir, options),
+        "features": features,
         "cameras": cameras,
         "options": {name: getattr(options, name) for name in MATCHING_OPTIONS},
         "seed": seed,
@@ -211,15 +211,8 @@ def _use_cameras(database: Path, model: pycolmap.Reconstruction) -> None:
 
 def _store_in_cache(database: Path, cached: Path) -> None:
     """Copy `database` to `cached` atomically (two runs may store the same key at once: either copy wins)."""
-    cached.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=f".{cached.name}.", dir=cached.parent)
-    os.close(handle)
-    try:
-        shutil.copyfile(database, temporary)
-        os.replace(temporary, cached)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
+    with database.open("rb") as source, atomic_open(cached, "wb", encoding=None) as target:
+        shutil.copyfileobj(source, target)
 
 
 def _extract(database: Path, model: pycolmap.Reconstruction, image_dir: Path, options: SparseOptions) -> None:
@@ -264,8 +257,11 @@ def triangulate_fixed(
     work_dir.mkdir(parents=True, exist_ok=True)
     database = work_dir / "database.db"
     folder = cache_dir() / CACHE_SUBDIR
-    matched = folder / f"{matching_key(model, image_dir, options, seed)}.db" if options.cache else None
-    featured = folder / f"features-{features_key(model, image_dir, options)}.db" if options.cache else None
+    matched = featured = None
+    if options.cache:
+        features = features_key(model, image_dir, options)
+        featured = folder / f"features-{features}.db"
+        matched = folder / f"{matching_key(model, features, options, seed)}.db"
     timings: dict[str, Any] = {"features_s": 0.0, "matching_s": 0.0}
     if matched is not None and matched.is_file():
         shutil.copyfile(matched, database)
