@@ -55,7 +55,7 @@ def test_a_render_shows_the_sky_above_the_points_and_the_pyramid_elsewhere() -> 
     # Looking south, a direction no training image saw: the map knows nothing there.
     south = look_at([0.0, 0.0, 1.5], [0.0, -10.0, 1.5])
     _, known = environment_layer(environment, CAMERA, south)
-    assert known.max() == 0.0
+    assert known.shape == (CAMERA.height * CAMERA.width,) and known.max() == 0.0
 
 
 def test_empty_mask_is_one_in_empty_cells_and_zero_on_splats() -> None:

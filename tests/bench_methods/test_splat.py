@@ -76,3 +76,40 @@ def test_render_fills_the_image_for_any_camera_model() -> None:
         assert image.std() > 10  # points, not the background
     empty = SplatCloud(np.zeros((0, 3)), np.zeros((0, 3), np.uint8), np.zeros(0))
     assert (render_splats(empty, PINHOLE, np.eye(4), GREY) == 128).all()
+
+
+def _reference_splat(cloud: SplatCloud, intrinsics: Intrinsics) -> tuple[np.ndarray, np.ndarray]:
+    """The renderer's definition evaluated densely, every pixel against every point (tiny images only)."""
+    pixels, valid = project(intrinsics, cloud.xyz)
+    z, radius, rgb = cloud.xyz[valid, 2], cloud.radius[valid], cloud.rgb[valid] / 255.0
+    column, row = np.floor(pixels[valid, 0]), np.floor(pixels[valid, 1])
+    radius_px = np.clip(intrinsics.fx * radius / z, 0.5, 6)
+    band = 3.0 * radius
+    own = row * intrinsics.width + column
+    nearest_own = {p: z[own == p].min() for p in np.unique(own)}
+    front = np.array([z[i] <= nearest_own[own[i]] + band[i] for i in range(len(z))], dtype=bool)
+    v, u = np.mgrid[0 : intrinsics.height, 0 : intrinsics.width]
+    d2 = (u.ravel()[:, None] + 0.5 - pixels[valid, 0][None]) ** 2 + (
+        v.ravel()[:, None] + 0.5 - pixels[valid, 1][None]
+    ) ** 2
+    covers = (d2 <= np.maximum(radius_px**2, 0.5)[None]) & front[None]
+    nearest = np.where(covers, z[None], np.inf).min(axis=1)
+    shown = covers & (z[None] <= nearest[:, None] + band[None])
+    weight = np.where(shown, np.exp(-0.5 * d2 / np.maximum(0.25 * radius_px**2, 0.25)[None]), 0.0)
+    total = weight.sum(axis=1)
+    colour = np.divide(weight @ rgb, total[:, None], out=np.zeros((len(total), 3)), where=total[:, None] > 0)
+    shape = (intrinsics.height, intrinsics.width)
+    return colour.reshape(*shape, 3), total.reshape(shape)
+
+
+def test_the_compiled_discs_match_the_definition_evaluated_densely() -> None:
+    rng = np.random.default_rng(2)
+    # Two overlapping layers (a near one hiding parts of a far one) and points straddling the borders.
+    xyz = np.column_stack([rng.uniform(-3, 3, 300), rng.uniform(-2.2, 2.2, 300), rng.choice([3.0, 3.1, 6.0], 300)])
+    radius = rng.uniform(0.005, 0.4, 300)
+    cloud = SplatCloud(xyz, rng.integers(0, 255, (300, 3), dtype=np.uint8), radius)
+    colour, weight = splat(cloud, PINHOLE, np.eye(4))
+    expected_colour, expected_weight = _reference_splat(cloud, PINHOLE)
+    assert (weight > 0).sum() > 1000
+    np.testing.assert_allclose(weight, expected_weight, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(colour, expected_colour, atol=1e-5)

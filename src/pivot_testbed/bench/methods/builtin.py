@@ -41,7 +41,7 @@ from pivot_testbed.export.layout import IMAGES
 from pivot_testbed.fsutil import atomic_write_bytes, atomic_write_text
 
 TRAIN_SUMMARY = "train.json"
-IMPLEMENTATION_VERSION = 3
+IMPLEMENTATION_VERSION = 4
 """Bump when a change alters results, so earlier runs are not mistaken for current ones."""
 
 
@@ -189,7 +189,8 @@ class BuiltinMethod:
                 trained.environment,
             )
             buffer = BytesIO()
-            Image.fromarray(image).save(buffer, format="PNG")
+            # Lossless either way; level 1 encodes several times faster than Pillow's default 6.
+            Image.fromarray(image).save(buffer, format="PNG", compress_level=1)
             target = Path(out_dir) / f"{camera.id}.png"
             target.parent.mkdir(parents=True, exist_ok=True)
             atomic_write_bytes(target, buffer.getvalue())

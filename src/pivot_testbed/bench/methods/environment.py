@@ -114,14 +114,20 @@ def learn_environment(
 
 
 def environment_layer(
-    environment: EnvironmentMap, intrinsics: Intrinsics, world_from_cam: FloatArray
-) -> tuple[Float32Array, Float32Array]:
-    """The map seen by a camera: colour (H, W, 3) and how well known it is there (H, W) in [0, 1].
+    environment: EnvironmentMap,
+    intrinsics: Intrinsics,
+    world_from_cam: FloatArray,
+    where: NDArray[np.bool_] | None = None,
+) -> tuple[FloatArray, FloatArray]:
+    """The map seen by a camera at the pixels `where` (H, W) marks (all if None): colour (n, 3) and how
+    well known it is there (n,) in [0, 1], in row-major pixel order.
 
     Bilinear in the grid (wrapping in azimuth), weighting each of the four bins by whether it is known.
+    A render needs the map only where no disc landed, so it asks for those pixels alone.
     """
     shape = environment.weight.shape
-    rays = pixel_rays(intrinsics).reshape(-1, 3) @ np.asarray(world_from_cam)[:3, :3].T
+    rays_cam = pixel_rays(intrinsics)
+    rays = (rays_cam.reshape(-1, 3) if where is None else rays_cam[where]) @ np.asarray(world_from_cam)[:3, :3].T
     has_ray = np.isfinite(rays[:, 0])
     rows, columns = _bins(np.where(has_ray[:, None], rays, [0.0, 0.0, 1.0]), shape)
     rows, columns = np.clip(rows - 0.5, 0.0, shape[0] - 1.0), columns - 0.5
@@ -136,8 +142,7 @@ def environment_layer(
             colour += weight[:, None] * environment.rgb[r, c]
             known += weight
     colour[known > 0] /= known[known > 0, None]
-    h, w = intrinsics.height, intrinsics.width
-    return colour.reshape(h, w, 3).astype(np.float32), known.reshape(h, w).astype(np.float32)
+    return colour, known
 
 
 def empty_mask(weight: Float32Array, cell_px: int) -> Float32Array:

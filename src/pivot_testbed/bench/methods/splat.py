@@ -14,13 +14,13 @@ Frames and units: points and poses are in one world (the export's normalized wor
 whatever the export uses), `world_from_cam` has OpenCV camera axes, pixels follow COLMAP (projection by
 `pivot_testbed.geometry.camera.project`, distortion included). The radius in pixels uses the pinhole
 focal length only, an approximation near the edge of strongly distorted lenses.
-Everything is vectorized numpy; the result is deterministic.
+Projection and hole filling are vectorized numpy, the disc z-buffer is compiled (`splat_kernel`); the
+result is deterministic.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -34,7 +34,6 @@ from pivot_testbed.scene.model import Intrinsics
 
 FloatArray = NDArray[np.float64]
 Float32Array = NDArray[np.float32]
-IntArray = NDArray[np.int64]
 ImageArray = NDArray[np.uint8]
 
 
@@ -92,109 +91,47 @@ def local_spacing(xyz: FloatArray, neighbours: int = 8) -> FloatArray:
     return np.asarray(np.median(np.asarray(distances)[:, 1:], axis=1), dtype=np.float64)
 
 
-@lru_cache(maxsize=32)
-def _disc_offsets(radius_px: int) -> tuple[NDArray[np.int32], NDArray[np.int32]]:
-    """Pixel offsets (dx, dy) that a disc of radius up to `radius_px` around a point in pixel (0, 0) can reach."""
-    d = np.arange(-radius_px, radius_px + 1)
-    dy, dx = np.meshgrid(d, d, indexing="ij")
-    # The point lies anywhere in its pixel (at most 0.71 px from the centre): keep offsets it may reach.
-    reach = np.hypot(dx, dy) <= radius_px + 0.71
-    return dx[reach].astype(np.int32), dy[reach].astype(np.int32)
-
-
-@dataclass(frozen=True)
-class _Fragments:
-    """One row per (point, covered pixel)."""
-
-    pixel: IntArray
-    """Flat pixel index v * width + u."""
-    depth: Float32Array
-    weight: Float32Array
-    point: IntArray
-    """Index into the cloud."""
-
-
-def _fragments(
-    cloud: SplatCloud, intrinsics: Intrinsics, world_from_cam: FloatArray, options: SplatOptions
-) -> _Fragments:
-    """Every pixel each visible disc covers, with the point's depth and a Gaussian weight of the distance.
-
-    Points are bucketed by their whole-pixel radius so each bucket is one array operation over
-    (points, offsets); a bucket's candidate offsets are cut to the disc of each point afterwards.
-    """
-    cam_from_world = invert_pose(world_from_cam)
-    points_cam = cloud.xyz @ cam_from_world[:3, :3].T + cam_from_world[:3, 3]
-    pixels, valid = project(intrinsics, points_cam)
-    visible = np.flatnonzero(valid)
-    z = points_cam[visible, 2]
-    column, row = np.floor(pixels[visible, 0]), np.floor(pixels[visible, 1])
-    # Cheap visibility first: a point lying well behind the nearest point in its own pixel is hidden there,
-    # and (but for its rim) everywhere its disc would reach; skip it. Many of a frame's points are hidden
-    # surfaces (the ground behind buildings), so this halves the work without changing what is seen.
-    own_pixel = row.astype(np.int64) * intrinsics.width + column.astype(np.int64)
-    nearest = np.full(intrinsics.width * intrinsics.height, np.inf)
-    np.minimum.at(nearest, own_pixel, z)
-    front = np.flatnonzero(z <= nearest[own_pixel] + options.depth_band * cloud.radius[visible])
-    visible, z, column, row, pixels = visible[front], z[front], column[front], row[front], pixels[visible[front]]
-    focal_px = 0.5 * (intrinsics.fx + intrinsics.fy)
-    radius_px = np.clip(focal_px * cloud.radius[visible] / z, 0.5, options.max_radius_px)
-    # Offset of each point from its pixel's centre, in pixels.
-    off_u = (pixels[:, 0] - column - 0.5).astype(np.float32)
-    off_v = (pixels[:, 1] - row - 0.5).astype(np.float32)
-    column_i, row_i = column.astype(np.int64), row.astype(np.int64)
-    depth = z.astype(np.float32)
-    width, height = intrinsics.width, intrinsics.height
-    parts: list[tuple[IntArray, Float32Array, Float32Array, IntArray]] = []
-    bucket = np.ceil(radius_px).astype(np.int64)
-    for r in np.unique(bucket):
-        members = np.flatnonzero(bucket == r)
-        dx, dy = _disc_offsets(int(r))
-        ex = dx[None, :] - off_u[members, None]
-        ey = dy[None, :] - off_v[members, None]
-        d2 = ex * ex + ey * ey
-        r2 = (radius_px[members] ** 2).astype(np.float32)
-        # The pixel holding the point is always covered (d² <= 0.5), however small the disc.
-        covered = np.flatnonzero(d2 <= np.maximum(r2, 0.5)[:, None])
-        which, offset = np.divmod(covered, len(dx))
-        point = members[which]
-        px = column_i[point] + dx[offset]
-        py = row_i[point] + dy[offset]
-        inside = np.flatnonzero((px >= 0) & (px < width) & (py >= 0) & (py < height))
-        which, point, covered = which[inside], point[inside], covered[inside]
-        sigma2 = np.maximum(0.25 * r2[which], 0.25)
-        weight = np.exp(-0.5 * d2.ravel()[covered] / sigma2).astype(np.float32)
-        parts.append((py[inside] * width + px[inside], depth[point], weight, visible[point]))
-    if not parts:
-        empty = np.zeros(0, np.int64)
-        return _Fragments(empty, np.zeros(0, np.float32), np.zeros(0, np.float32), empty)
-    pixel, frag_depth, frag_weight, point = (np.concatenate(p) for p in zip(*parts, strict=True))
-    return _Fragments(pixel, frag_depth, frag_weight, point)
-
-
 def splat(
     cloud: SplatCloud, intrinsics: Intrinsics, world_from_cam: FloatArray, options: SplatOptions | None = None
 ) -> tuple[Float32Array, Float32Array]:
     """Draw the discs: colour (H, W, 3) in [0, 1] and coverage weight (H, W), 0 where no disc lands.
 
     The colour is the weighted mean of the discs of the nearest surface at each pixel; the weight is their
-    summed Gaussian weight (about 1 at a disc's centre, less towards its rim).
+    summed Gaussian weight (about 1 at a disc's centre, less towards its rim). Projection is numpy (the
+    camera models of `geometry.camera`); the discs are drawn by the compiled `splat_kernel.splat_discs`.
     """
+    # Imported here, not with the module: every `pivot` command imports the methods, few render.
+    from pivot_testbed.bench.methods.splat_kernel import splat_discs
+
     options = options or SplatOptions()
-    n_pixels = intrinsics.width * intrinsics.height
-    fragments = _fragments(cloud, intrinsics, np.asarray(world_from_cam, np.float64), options)
-    nearest = np.full(n_pixels, np.inf, dtype=np.float32)
-    np.minimum.at(nearest, fragments.pixel, fragments.depth)
-    band = (options.depth_band * cloud.radius[fragments.point]).astype(np.float32)
-    front = fragments.depth <= nearest[fragments.pixel] + band
-    pixel, weight = fragments.pixel[front], fragments.weight[front]
-    rgb = cloud.rgb[fragments.point[front]].astype(np.float32) / np.float32(255.0)
-    total = np.bincount(pixel, weights=weight, minlength=n_pixels).astype(np.float64)
-    sums = [np.bincount(pixel, weights=weight * rgb[:, c], minlength=n_pixels) for c in range(3)]
-    colour = np.stack(sums, axis=1).astype(np.float64)
+    cam_from_world = invert_pose(np.asarray(world_from_cam, np.float64))
+    # Every camera model sees only points in front of it (z > 0): project just those.
+    ahead = np.flatnonzero(cloud.xyz @ cam_from_world[2, :3] + cam_from_world[2, 3] > 0.0)
+    points_cam = cloud.xyz[ahead] @ cam_from_world[:3, :3].T + cam_from_world[:3, 3]
+    pixels, valid = project(intrinsics, points_cam)
+    in_view = np.flatnonzero(valid)
+    visible = ahead[in_view]
+    pixels = pixels[in_view]
+    z = points_cam[in_view, 2]
+    column, row = np.floor(pixels[:, 0]), np.floor(pixels[:, 1])
+    focal_px = 0.5 * (intrinsics.fx + intrinsics.fy)
+    radius = cloud.radius[visible]
+    sums, total = splat_discs(
+        column.astype(np.int64),
+        row.astype(np.int64),
+        (pixels[:, 0] - column - 0.5).astype(np.float32),
+        (pixels[:, 1] - row - 0.5).astype(np.float32),
+        np.clip(focal_px * radius / z, 0.5, options.max_radius_px),
+        z.astype(np.float32),
+        (options.depth_band * radius).astype(np.float32),
+        cloud.rgb[visible].astype(np.float32) / np.float32(255.0),
+        intrinsics.width,
+        intrinsics.height,
+    )
     covered = total > 0
-    colour[covered] /= total[covered, None]
+    sums[covered] /= total[covered, None]
     shape = (intrinsics.height, intrinsics.width)
-    return colour.reshape(*shape, 3).astype(np.float32), total.reshape(shape).astype(np.float32)
+    return sums.reshape(*shape, 3).astype(np.float32), total.reshape(shape).astype(np.float32)
 
 
 def _reduce(premultiplied: Float32Array, alpha: Float32Array) -> tuple[Float32Array, Float32Array]:
@@ -247,7 +184,10 @@ def render_splats(
     colour, weight = splat(cloud, intrinsics, world_from_cam, options)
     filled = push_pull(colour, weight, background)
     if environment is not None:
-        backdrop, known = environment_layer(environment, intrinsics, world_from_cam)
-        share = (empty_mask(weight, environment.cell_px) * np.clip(known, 0.0, 1.0))[..., None]
-        filled = filled + share * (backdrop - filled)
+        empty = empty_mask(weight, environment.cell_px)
+        where = empty > 0
+        if where.any():
+            backdrop, known = environment_layer(environment, intrinsics, world_from_cam, where)
+            share = (empty[where] * np.clip(known, 0.0, 1.0))[:, None]
+            filled[where] += share * (backdrop - filled[where])
     return np.clip(np.rint(filled * 255.0), 0, 255).astype(np.uint8)
