@@ -70,6 +70,48 @@ def check_rotation(rotation: NDArray[np.float64]) -> None:
         raise ValueError(f"rotation is a reflection or scaled (det = {determinant:.6f}, expected 1)")
 
 
+# Fast paths of the pose checks. A scene holds thousands of poses, and the numpy checks cost about 0.1 ms
+# each in call overhead (0.7 s of opening a 2,000-frame scene), so the common case is accepted by plain
+# float arithmetic first. A fast path only accepts, and only with a wide margin: anything it does not
+# accept goes through the numpy check, so what is accepted, what is rejected and every message stay
+# exactly those of the numpy checks.
+
+_ROTATION_MARGIN = ROTATION_TOLERANCE / 2.0
+"""The fast path accepts a rotation only this close to orthonormal: far beyond any rounding difference."""
+
+
+def _plainly_rigid(rows: list[list[float]]) -> bool:
+    """Whether `rows` is a finite 4x4 rigid transform by a wide margin (last row exactly [0, 0, 0, 1])."""
+    if len(rows) != 4 or any(len(row) != 4 for row in rows):
+        return False
+    (a, b, c, x), (d, e, f, y), (g, h, i, z), last = rows
+    if last != [0.0, 0.0, 0.0, 1.0] or not all(map(math.isfinite, (a, b, c, d, e, f, g, h, i, x, y, z))):
+        return False
+    # The six distinct entries of R^T R - I (columns' norms minus one, and their dot products) and det R - 1.
+    deviations = (
+        a * a + d * d + g * g - 1.0,
+        b * b + e * e + h * h - 1.0,
+        c * c + f * f + i * i - 1.0,
+        a * b + d * e + g * h,
+        a * c + d * f + g * i,
+        b * c + e * f + h * i,
+        a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) - 1.0,
+    )
+    return all(abs(deviation) <= _ROTATION_MARGIN for deviation in deviations)
+
+
+def _plainly_diagonal_psd(rows: list[list[float]]) -> bool:
+    """Whether `rows` is a 3x3 diagonal matrix (off-diagonal entries exactly 0) with finite, non-negative diagonal.
+
+    Such a matrix is symmetric, and LAPACK's eigenvalues of it are its diagonal entries, so the numpy
+    check accepts it too.
+    """
+    if len(rows) != 3 or any(len(row) != 3 for row in rows):
+        return False
+    (a, b, c), (d, e, f), (g, h, i) = rows
+    return b == c == d == f == g == h == 0.0 and all(0.0 <= v < math.inf for v in (a, e, i))
+
+
 class GeodeticOrigin(_Model):
     """The tangent point of the local ENU world: WGS84 latitude/longitude (degrees), ellipsoidal height (m)."""
 
@@ -88,6 +130,8 @@ class Pose(_Model):
     @field_validator("world_from_cam")
     @classmethod
     def _rigid(cls, rows: list[list[float]]) -> list[list[float]]:
+        if _plainly_rigid(rows):
+            return rows
         matrix = _check_square(rows, 4)
         if not np.allclose(matrix[3], [0.0, 0.0, 0.0, 1.0], atol=1e-9):
             raise ValueError(f"last row must be [0, 0, 0, 1], got {matrix[3].tolist()}")
@@ -97,8 +141,8 @@ class Pose(_Model):
     @field_validator("position_covariance_m2")
     @classmethod
     def _covariance(cls, rows: list[list[float]] | None) -> list[list[float]] | None:
-        if rows is None:
-            return None
+        if rows is None or _plainly_diagonal_psd(rows):
+            return rows
         matrix = _check_square(rows, 3)
         if not np.allclose(matrix, matrix.T, atol=1e-9):
             raise ValueError("position covariance is not symmetric")
