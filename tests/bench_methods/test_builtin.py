@@ -15,7 +15,7 @@ from PIL import Image
 from pivot_testbed.bench.methods import BuiltinMethod, EvalCamera, read_eval_cameras
 from pivot_testbed.bench.methods.builtin import TRAIN_SUMMARY, BuiltinSettings
 from pivot_testbed.bench.methods.cloud import PointStage, load_cloud
-from pivot_testbed.bench.methods.sparse import SparseOptions, features_key, matching_key
+from pivot_testbed.bench.methods.sparse import SparseOptions, features_key, matches_key, matching_key
 from pivot_testbed.bench.methods.training_views import read_model
 from pivot_testbed.export.layout import COLMAP_MODEL, IMAGES
 from pivot_testbed.metrics import psnr
@@ -122,16 +122,18 @@ def test_the_cache_key_follows_images_cameras_options_and_seed(clean_run: Traine
     model = read_model(clean_run.export)
     images = clean_run.export / IMAGES
     features = features_key(model, images, SparseOptions())
-    key = matching_key(model, features, SparseOptions(), seed=0)
+    matches = matches_key(model, features, SparseOptions())
+    key = matching_key(model, matches, seed=0)
     triangulation_only = SparseOptions(max_reprojection_error_px=2.0)
     assert features_key(model, images, triangulation_only) == features
-    assert matching_key(model, features, triangulation_only, seed=0) == key
+    assert matches_key(model, features, triangulation_only) == matches
     assert features_key(model, images, SparseOptions(max_num_features=1024)) != features
-    assert matching_key(model, features, SparseOptions(exhaustive_max_images=4), seed=0) != key
-    assert matching_key(model, features, SparseOptions(), seed=1) != key
+    assert matches_key(model, features, SparseOptions(exhaustive_max_images=4)) != matches
+    assert matching_key(model, matches, seed=1) != key
     camera = next(iter(model.cameras.values()))
-    camera.params = camera.params * 1.01  # other intrinsics: other verified geometries, the same features
-    assert matching_key(model, features, SparseOptions(), seed=0) != key
+    camera.params = camera.params * 1.01  # other intrinsics: other verified geometries, the same matches
+    assert matching_key(model, matches, seed=0) != key
+    assert matches_key(model, features, SparseOptions()) == matches
     assert features_key(model, images, SparseOptions()) == features
     shutil.copytree(images, tmp_path / "images")
     first = sorted((tmp_path / "images").iterdir())[0]
@@ -143,7 +145,8 @@ def test_the_cache_key_follows_images_cameras_options_and_seed(clean_run: Traine
 def test_cached_features_matched_with_other_intrinsics_equal_a_fresh_run(
     clean_run: TrainedRun, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """BM3's case: the same images under other intrinsics reuse the features and match with their own cameras."""
+    """BM3's case: the same images under other intrinsics reuse the descriptor matches and verify them with
+    their own cameras, which gives what a run from scratch gives."""
     export = tmp_path / "other-intrinsics"
     shutil.copytree(clean_run.export, export, symlinks=True)
     model = read_model(export)
@@ -154,9 +157,14 @@ def test_cached_features_matched_with_other_intrinsics_equal_a_fresh_run(
     monkeypatch.setenv("PIVOT_CACHE_DIR", str(tmp_path / "shared"))
     method.train(clean_run.export, tmp_path / "first", seed=0)
     method.train(export, tmp_path / "reused", seed=0)
+    other_pairs = SparseOptions(exhaustive_max_images=2)  # sequential + spatial: other matches, same features
+    BuiltinMethod(BuiltinSettings(sparse=other_pairs, dense=None, environment=None)).train(
+        export, tmp_path / "other-pairs", seed=0
+    )
+    assert _sparse_summary(tmp_path / "other-pairs")["cache"] == "features"
     monkeypatch.setenv("PIVOT_CACHE_DIR", str(tmp_path / "empty"))
     method.train(export, tmp_path / "fresh", seed=0)
-    assert _sparse_summary(tmp_path / "reused")["cache"] == "features"
+    assert _sparse_summary(tmp_path / "reused")["cache"] == "matches"
     assert _sparse_summary(tmp_path / "fresh")["cache"] == "stored"
     reused, fresh = load_cloud(tmp_path / "reused"), load_cloud(tmp_path / "fresh")
     np.testing.assert_array_equal(reused.xyz, fresh.xyz)

@@ -13,14 +13,16 @@ and exported names are `<trajectory>__<index>`, so within a trajectory that is c
 spatial neighbours from the fixed camera centres (written as Cartesian position priors), which also links
 trajectories.
 
-Cache: features depend only on the training images and the SIFT options; verified matches also on the
-cameras (verification uses the intrinsics), the matching options and the seed, plus the camera centres
-when spatial matching picks the pairs. A benchmark suite trains on the same images under several
-conditions (BM2's pose sources share images and intrinsics, and exhaustive matching ignores the poses;
-BM3's intrinsics share the images), so both databases are kept in `$PIVOT_CACHE_DIR/builtin-sparse/`
-(`features-<key>.db` after extraction, `<key>.db` after matching) and copied back when a run has the same
-key; a features-only copy gets the run's cameras before matching. Extraction and matching are
-deterministic for a seed, so a copy is what the run would have computed.
+Cache: features depend only on the training images and the SIFT options; descriptor matches also on the
+matching options, plus the camera centres when spatial matching picks the pairs; verified matches also on
+the cameras (verification uses the intrinsics) and the seed. A benchmark suite trains on the same images
+under several conditions (BM2's pose sources share images and intrinsics, and exhaustive matching ignores
+the poses; BM3's intrinsics share the images and the descriptor matches), so the database after each step
+is kept in `$PIVOT_CACHE_DIR/builtin-sparse/` (`features-<key>.db` after extraction, `matches-<key>.db`
+after descriptor matching, `<key>.db` after verification) and the furthest one with the run's key is
+copied back. An earlier copy gets the run's cameras and goes on from there: COLMAP's matchers skip the
+pairs whose descriptor matches a database already holds and only verify them. Extraction, matching and
+verification are deterministic for a seed, so a copy is what the run would have computed.
 """
 
 from __future__ import annotations
@@ -180,23 +182,27 @@ def features_key(model: pycolmap.Reconstruction, image_dir: Path, options: Spars
     return _digest({"pycolmap": pycolmap.__version__, "images": images, "options": extraction})
 
 
-def matching_key(model: pycolmap.Reconstruction, features: str, options: SparseOptions, seed: int) -> str:
-    """What the database after matching depends on: the features (their `features_key`), the cameras
-    (verification uses them), the matching options, the seed, and the camera centres when spatial matching
-    uses them."""
-    cameras = [
-        [i, c.model.name, c.width, c.height, c.params.tolist(), c.has_prior_focal_length]
-        for i, c in sorted(model.cameras.items())
-    ]
+def matches_key(model: pycolmap.Reconstruction, features: str, options: SparseOptions) -> str:
+    """What the descriptor matches depend on: the features (their `features_key`), the matching options,
+    and the camera centres when spatial matching uses them (not the cameras: SIFT matching without guidance
+    compares descriptors only)."""
     document: dict[str, Any] = {
         "features": features,
-        "cameras": cameras,
         "options": {name: getattr(options, name) for name in MATCHING_OPTIONS},
-        "seed": seed,
     }
     if model.num_images() > options.exhaustive_max_images:
         document["centres"] = _centres(model)
     return _digest(document)
+
+
+def matching_key(model: pycolmap.Reconstruction, matches: str, seed: int) -> str:
+    """What the database after verification depends on: the descriptor matches (their `matches_key`), the
+    cameras (verification uses them) and the seed (RANSAC's)."""
+    cameras = [
+        [i, c.model.name, c.width, c.height, c.params.tolist(), c.has_prior_focal_length]
+        for i, c in sorted(model.cameras.items())
+    ]
+    return _digest({"matches": matches, "cameras": cameras, "seed": seed})
 
 
 def _use_cameras(database: Path, model: pycolmap.Reconstruction) -> None:
@@ -213,6 +219,19 @@ def _store_in_cache(database: Path, cached: Path) -> None:
     """Copy `database` to `cached` atomically (two runs may store the same key at once: either copy wins)."""
     with database.open("rb") as source, atomic_open(cached, "wb", encoding=None) as target:
         shutil.copyfileobj(source, target)
+
+
+def _store_unverified(database: Path, cached: Path) -> None:
+    """Store a copy of the matched `database` without its verified geometries (its descriptor matches)."""
+    unverified = database.with_name("matches.db")
+    shutil.copyfile(database, unverified)
+    handle = pycolmap.Database.open(str(unverified))
+    try:
+        handle.clear_two_view_geometries()
+    finally:
+        handle.close()
+    _store_in_cache(unverified, cached)
+    unverified.unlink()
 
 
 def _extract(database: Path, model: pycolmap.Reconstruction, image_dir: Path, options: SparseOptions) -> None:
@@ -257,18 +276,24 @@ def triangulate_fixed(
     work_dir.mkdir(parents=True, exist_ok=True)
     database = work_dir / "database.db"
     folder = cache_dir() / CACHE_SUBDIR
-    matched = featured = None
+    verified = unverified = featured = None
     if options.cache:
         features = features_key(model, image_dir, options)
+        matches = matches_key(model, features, options)
         featured = folder / f"features-{features}.db"
-        matched = folder / f"{matching_key(model, features, options, seed)}.db"
+        unverified = folder / f"matches-{matches}.db"
+        verified = folder / f"{matching_key(model, matches, seed)}.db"
     timings: dict[str, Any] = {"features_s": 0.0, "matching_s": 0.0}
-    if matched is not None and matched.is_file():
-        shutil.copyfile(matched, database)
+    if verified is not None and verified.is_file():
+        shutil.copyfile(verified, database)
         timings["cache"] = "hit"
     else:
         mark = time.perf_counter()
-        if featured is not None and featured.is_file():
+        if unverified is not None and unverified.is_file():
+            shutil.copyfile(unverified, database)
+            _use_cameras(database, model)
+            timings["cache"] = "matches"
+        elif featured is not None and featured.is_file():
             shutil.copyfile(featured, database)
             _use_cameras(database, model)
             timings["cache"] = "features"
@@ -279,10 +304,12 @@ def triangulate_fixed(
             timings["cache"] = "stored" if options.cache else "off"
         timings["features_s"] = time.perf_counter() - mark
         mark = time.perf_counter()
-        _match(database, model, options, seed)
+        _match(database, model, options, seed)  # only verifies the pairs a "matches" copy holds
         timings["matching_s"] = time.perf_counter() - mark
-        if matched is not None:
-            _store_in_cache(database, matched)
+        if unverified is not None and not unverified.is_file():
+            _store_unverified(database, unverified)
+        if verified is not None:
+            _store_in_cache(database, verified)
     exhaustive = model.num_images() <= options.exhaustive_max_images
     timings["matching"] = "exhaustive" if exhaustive else "sequential+spatial"
     mark = time.perf_counter()
