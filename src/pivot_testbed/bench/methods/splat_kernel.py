@@ -21,25 +21,6 @@ from numpy.typing import NDArray
 
 
 @numba.njit(cache=True, nogil=True)
-def _front_points(
-    pixel: NDArray[np.int64], depth: NDArray[np.float32], band: NDArray[np.float32], n_pixels: int
-) -> NDArray[np.bool_]:
-    """Points lying within their band of the nearest point projecting into their own pixel.
-
-    A point well behind the nearest point of its own pixel is hidden there and, but for its rim, wherever
-    its disc would reach: skipping it halves the work on scenes with hidden surfaces.
-    """
-    nearest = np.full(n_pixels, np.inf, dtype=np.float32)
-    for i in range(len(pixel)):
-        if depth[i] < nearest[pixel[i]]:
-            nearest[pixel[i]] = depth[i]
-    keep = np.empty(len(pixel), dtype=np.bool_)
-    for i in range(len(pixel)):
-        keep[i] = depth[i] <= nearest[pixel[i]] + band[i]
-    return keep
-
-
-@numba.njit(cache=True, nogil=True)
 def _disc_bounds(column: int, radius: float, size: int) -> tuple[int, int]:
     """First and one-past-last pixel index a disc of `radius` centred in pixel `column` may cover (the
     centre lies within half a pixel of the pixel's centre, so no covered pixel is further than
@@ -68,12 +49,8 @@ def splat_discs(
     nearest depth at each pixel, then the weights of the discs within their band of it.
     """
     n_pixels = width * height
-    own = row * width + column
-    keep = _front_points(own, depth, band, n_pixels)
     nearest = np.full(n_pixels, np.inf, dtype=np.float32)
     for i in range(len(column)):
-        if not keep[i]:
-            continue
         r2 = np.float32(radius_px[i] * radius_px[i])
         reach2 = max(r2, np.float32(0.5))  # the pixel holding the point is always covered
         u0, u1 = _disc_bounds(column[i], radius_px[i], width)
@@ -89,8 +66,6 @@ def splat_discs(
     total = np.zeros(n_pixels, dtype=np.float64)
     sums = np.zeros((n_pixels, 3), dtype=np.float64)
     for i in range(len(column)):
-        if not keep[i]:
-            continue
         r2 = np.float32(radius_px[i] * radius_px[i])
         reach2 = max(r2, np.float32(0.5))
         sigma2 = max(np.float32(0.25) * r2, np.float32(0.25))
