@@ -48,38 +48,30 @@ def splat_discs(
     (pixels), depth, depth band (same unit as depth) and colour in [0, 1]. Two passes over the discs: the
     nearest depth at each pixel, then the weights of the discs within their band of it.
     """
-    n_pixels = width * height
-    nearest = np.full(n_pixels, np.inf, dtype=np.float32)
-    for i in range(len(column)):
-        r2 = np.float32(radius_px[i] * radius_px[i])
-        reach2 = max(r2, np.float32(0.5))  # the pixel holding the point is always covered
-        u0, u1 = _disc_bounds(column[i], radius_px[i], width)
-        v0, v1 = _disc_bounds(row[i], radius_px[i], height)
-        for v in range(v0, v1):
-            ey = np.float64(v - row[i]) - np.float64(offset_v[i])
-            for u in range(u0, u1):
-                ex = np.float64(u - column[i]) - np.float64(offset_u[i])
-                if ex * ex + ey * ey <= reach2:
+    nearest = np.full(width * height, np.inf, dtype=np.float32)
+    total = np.zeros(width * height, dtype=np.float64)
+    sums = np.zeros((width * height, 3), dtype=np.float64)
+    for visit in range(2):  # 0: lower `nearest` to each covered pixel's depth; 1: add the front discs' weights
+        accumulate = visit == 1
+        for i in range(len(column)):
+            r2 = np.float32(radius_px[i] * radius_px[i])
+            reach2 = max(r2, np.float32(0.5))  # the pixel holding the point is always covered
+            sigma2 = max(np.float32(0.25) * r2, np.float32(0.25))
+            u0, u1 = _disc_bounds(column[i], radius_px[i], width)
+            v0, v1 = _disc_bounds(row[i], radius_px[i], height)
+            for v in range(v0, v1):
+                ey = np.float64(v - row[i]) - np.float64(offset_v[i])
+                for u in range(u0, u1):
+                    ex = np.float64(u - column[i]) - np.float64(offset_u[i])
+                    d2 = ex * ex + ey * ey
+                    if d2 > reach2:
+                        continue
                     p = v * width + u
-                    if depth[i] < nearest[p]:
-                        nearest[p] = depth[i]
-    total = np.zeros(n_pixels, dtype=np.float64)
-    sums = np.zeros((n_pixels, 3), dtype=np.float64)
-    for i in range(len(column)):
-        r2 = np.float32(radius_px[i] * radius_px[i])
-        reach2 = max(r2, np.float32(0.5))
-        sigma2 = max(np.float32(0.25) * r2, np.float32(0.25))
-        u0, u1 = _disc_bounds(column[i], radius_px[i], width)
-        v0, v1 = _disc_bounds(row[i], radius_px[i], height)
-        for v in range(v0, v1):
-            ey = np.float64(v - row[i]) - np.float64(offset_v[i])
-            for u in range(u0, u1):
-                ex = np.float64(u - column[i]) - np.float64(offset_u[i])
-                d2 = ex * ex + ey * ey
-                p = v * width + u
-                if d2 <= reach2 and depth[i] <= nearest[p] + band[i]:
-                    weight = np.float32(np.exp(-0.5 * d2 / sigma2))
-                    total[p] += weight
-                    for c in range(3):
-                        sums[p, c] += weight * rgb[i, c]
+                    if not accumulate:
+                        nearest[p] = min(nearest[p], depth[i])
+                    elif depth[i] <= nearest[p] + band[i]:
+                        weight = np.float32(np.exp(-0.5 * d2 / sigma2))
+                        total[p] += weight
+                        for c in range(3):
+                            sums[p, c] += weight * rgb[i, c]
     return sums, total
