@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# GPU check of the nerfstudio methods: BM2 OO and MM of the synthetic demo scene, splatfacto and nerfacto
-# trained briefly on each, every evaluation camera rendered, scored with `pivot bench score`, one table.
+# GPU check: the metrics' throughput on the GPU (batched vs one frame per call), then the nerfstudio methods
+# on BM2 OO and MM of the synthetic demo scene, splatfacto and nerfacto trained briefly on each, every
+# evaluation camera rendered, scored with `pivot bench score`, one table.
 #
 # Needs one CUDA GPU with nvcc on PATH (gsplat 1.4 compiles its CUDA kernels on first use), python3 >= 3.11,
 # make, and the package index for `make venv` / `make nerfstudio-env` (on PyPI, torch 2.13.0 is a CUDA
@@ -46,6 +47,11 @@ if [ "$REQUIRE_GPU" = 1 ]; then
   nvidia-smi -L
   "$NS_PY" -c 'import torch; assert torch.cuda.is_available(), "the nerfstudio environment sees no GPU"'
   "$NS_PY" -c 'from gsplat.cuda._backend import _C; assert _C is not None, "gsplat could not build its CUDA kernels"'
+  done_step
+
+  step "metric throughput on the GPU: PSNR+SSIM+LPIPS at 960x540, batched vs one frame per call"
+  .venv/bin/python -c 'import torch; assert torch.cuda.is_available(), "the core environment sees no GPU"'
+  .venv/bin/python benchmarks/metrics_throughput.py --device cuda --frames 32 --chunk-size 16 --repeats 5
   done_step
 fi
 

@@ -7,7 +7,12 @@ each. Reported per path: the best wall-clock rate of ``--repeats`` runs, and the
 frame (user + system, all threads), which other processes on the same cores disturb much less; the
 share of the cores that other processes used meanwhile is printed too.
 
-    .venv/bin/python benchmarks/metrics_throughput.py [--frames 16] [--chunk-size 8] [--net alex]
+    .venv/bin/python benchmarks/metrics_throughput.py [--frames 16] [--chunk-size 8] [--net alex] [--device cpu]
+
+On a CPU the two paths are close (the convolutions keep both cores busy even one frame at a time); on a
+GPU, where a frame-sized call leaves most of the device idle, batching is what the rate depends on
+(``benchmarks/gpu_check.sh`` runs this script with ``--device cuda``). Each result's ``tolist()`` waits
+for the device, so the GPU timings are of finished work.
 """
 
 from __future__ import annotations
@@ -80,10 +85,11 @@ def main() -> None:
     parser.add_argument("--chunk-size", type=int, default=8)
     parser.add_argument("--net", choices=["alex", "vgg"], default="alex")
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--device", default="cpu", help="torch device: cpu, cuda, cuda:1, ...")
     args = parser.parse_args()
 
     pred, target = make_frames(args.frames, args.height, args.width)
-    metrics = ImageMetrics(MetricSettings(lpips_net=args.net), chunk_size=args.chunk_size)
+    metrics = ImageMetrics(MetricSettings(lpips_net=args.net, device=args.device), chunk_size=args.chunk_size)
 
     def batched() -> list[FrameMetrics]:
         return metrics.compute(pred, target)
@@ -103,7 +109,8 @@ def main() -> None:
     threads = torch.get_num_threads()
     print(
         f"{args.frames} frames {args.width}x{args.height}, PSNR+SSIM+LPIPS-{args.net}, torch {torch.__version__}, "
-        f"{threads} threads; other processes kept {others:.2f} of {os.cpu_count()} cores busy meanwhile"
+        f"{args.device} ({threads} CPU threads); other processes kept {others:.2f} of {os.cpu_count()} cores "
+        "busy meanwhile"
     )
     rates = []
     for name, times in zip((f"batched (chunks of {args.chunk_size})", "frame-at-a-time loop"), timings, strict=True):
