@@ -1,11 +1,12 @@
 """The disc z-buffer of the splatting renderer, compiled with Numba.
 
-Why compiled: every visible point covers up to (2 * max_radius_px + 1)² pixels, so a frame is tens of
-millions of (point, pixel) fragments. The vectorized numpy form materialized them as arrays (about a
-second per 640x360 frame, most of the built-in method's render time); these loops visit the same
-fragments without storing them, in one thread (the benchmark runner already runs one frame per core), so
-the sums are accumulated in a fixed order and the result is deterministic. `cache=True` keeps the
-compiled code beside this file (or in ``NUMBA_CACHE_DIR``), so only the first process compiles.
+Why compiled: every visible point covers up to (2 * max_radius_px + 1)² pixels, so a frame of a trained
+cloud is millions of (point, pixel) fragments. The vectorized numpy form materialized them as arrays,
+most of the built-in method's render time; these loops visit the same fragments without storing them
+(`benchmarks/splat_speed.py` compares the two). They run in one thread (`pivot bench run --jobs` already
+keeps every core on a run of its own), so the sums are accumulated in a fixed order and the result is
+deterministic. `cache=True` keeps the compiled code beside this file (where that is read-only, in
+Numba's user cache or ``NUMBA_CACHE_DIR``), so only the first process compiles.
 
 The arithmetic follows the renderer's definition (see `splat.py`): a point sits at a sub-pixel position
 in its pixel, covers the pixels whose centre lies within its screen radius (always its own pixel), with a
