@@ -15,7 +15,14 @@ from PIL import Image
 from pivot_testbed.bench.methods import BuiltinMethod, EvalCamera, read_eval_cameras
 from pivot_testbed.bench.methods.builtin import TRAIN_SUMMARY, BuiltinSettings
 from pivot_testbed.bench.methods.cloud import PointStage, load_cloud
-from pivot_testbed.bench.methods.sparse import SparseOptions, features_key, matches_key, matching_key
+from pivot_testbed.bench.methods.sparse import (
+    SparseOptions,
+    features_key,
+    image_digests,
+    image_features_key,
+    matches_key,
+    matching_key,
+)
 from pivot_testbed.bench.methods.training_views import read_model
 from pivot_testbed.export.layout import COLMAP_MODEL, IMAGES
 from pivot_testbed.metrics import psnr
@@ -121,25 +128,30 @@ def test_same_seed_same_bytes_computed_afresh_or_from_the_cache(
 def test_the_cache_key_follows_images_cameras_options_and_seed(clean_run: TrainedRun, tmp_path: Path) -> None:
     model = read_model(clean_run.export)
     images = clean_run.export / IMAGES
-    features = features_key(model, images, SparseOptions())
+    digests = image_digests(model, images)
+    features = features_key(model, digests, SparseOptions())
     matches = matches_key(model, features, SparseOptions())
     key = matching_key(model, matches, seed=0)
     triangulation_only = SparseOptions(max_reprojection_error_px=2.0)
-    assert features_key(model, images, triangulation_only) == features
+    assert features_key(model, digests, triangulation_only) == features
     assert matches_key(model, features, triangulation_only) == matches
-    assert features_key(model, images, SparseOptions(max_num_features=1024)) != features
+    assert features_key(model, digests, SparseOptions(max_num_features=1024)) != features
+    one = next(iter(digests.values()))
+    assert image_features_key(one, SparseOptions(max_num_features=1024)) != image_features_key(one, SparseOptions())
     assert matches_key(model, features, SparseOptions(exhaustive_max_images=4)) != matches
     assert matching_key(model, matches, seed=1) != key
     camera = next(iter(model.cameras.values()))
     camera.params = camera.params * 1.01  # other intrinsics: other verified geometries, the same matches
     assert matching_key(model, matches, seed=0) != key
     assert matches_key(model, features, SparseOptions()) == matches
-    assert features_key(model, images, SparseOptions()) == features
+    assert features_key(model, digests, SparseOptions()) == features
     shutil.copytree(images, tmp_path / "images")
     first = sorted((tmp_path / "images").iterdir())[0]
     first.write_bytes(first.read_bytes() + b"\0")  # another image
     camera.params = camera.params / 1.01
-    assert features_key(model, tmp_path / "images", SparseOptions()) != features
+    other = image_digests(model, tmp_path / "images")
+    assert features_key(model, other, SparseOptions()) != features
+    assert sum(other[i] != digests[i] for i in digests) == 1  # only that image's features are extracted again
 
 
 def test_cached_features_matched_with_other_intrinsics_equal_a_fresh_run(
@@ -171,6 +183,33 @@ def test_cached_features_matched_with_other_intrinsics_equal_a_fresh_run(
     assert (
         _sparse_summary(tmp_path / "reused")["verified_pairs"] == _sparse_summary(tmp_path / "fresh")["verified_pairs"]
     )
+
+
+def test_other_images_reuse_the_stored_features_of_those_they_share(
+    clean_run: TrainedRun, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """BM1's case: a training set holding another run's images extracts only its own and equals a fresh run."""
+    export = tmp_path / "one-image-changed"
+    shutil.copytree(clean_run.export, export, symlinks=True)
+    first = sorted((export / IMAGES).iterdir())[0]
+    with Image.open(first) as image:
+        pixels = np.array(image)
+    first.unlink()  # the copy may be a link to the original
+    pixels[0, 0] = 255 - pixels[0, 0]
+    Image.fromarray(pixels).save(first)
+    method = BuiltinMethod(BuiltinSettings(dense=None, environment=None))
+    monkeypatch.setenv("PIVOT_CACHE_DIR", str(tmp_path / "shared"))
+    method.train(clean_run.export, tmp_path / "first", seed=0)
+    method.train(export, tmp_path / "reused", seed=0)
+    monkeypatch.setenv("PIVOT_CACHE_DIR", str(tmp_path / "empty"))
+    method.train(export, tmp_path / "fresh", seed=0)
+    images = len(read_model(export).images)
+    assert _sparse_summary(tmp_path / "first")["features_extracted"] == images
+    assert _sparse_summary(tmp_path / "reused")["features_extracted"] == 1
+    assert _sparse_summary(tmp_path / "reused")["cache"] == "stored"
+    reused, fresh = load_cloud(tmp_path / "reused"), load_cloud(tmp_path / "fresh")
+    np.testing.assert_array_equal(reused.xyz, fresh.xyz)
+    np.testing.assert_array_equal(reused.rgb, fresh.rgb)
 
 
 def test_an_export_with_nothing_to_reconstruct_still_renders(example_export: Path, tmp_path: Path) -> None:

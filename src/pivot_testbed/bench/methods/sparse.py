@@ -17,12 +17,15 @@ Cache: features depend only on the training images and the SIFT options; descrip
 matching options, plus the camera centres when spatial matching picks the pairs; verified matches also on
 the cameras (verification uses the intrinsics) and the seed. A benchmark suite trains on the same images
 under several conditions (BM2's pose sources share images and intrinsics, and exhaustive matching ignores
-the poses; BM3's intrinsics share the images and the descriptor matches), so the database after each step
-is kept in `$PIVOT_CACHE_DIR/builtin-sparse/` (`features-<key>.db` after extraction, `matches-<key>.db`
-after descriptor matching, `<key>.db` after verification) and the furthest one with the run's key is
-copied back. An earlier copy gets the run's cameras and goes on from there: COLMAP's matchers skip the
-pairs whose descriptor matches a database already holds and only verify them. Extraction, matching and
-verification are deterministic for a seed, so a copy is what the run would have computed.
+the poses; BM3's intrinsics share the images and the descriptor matches; BM1 trains on BM2's images and
+more), so each step's result is kept in `$PIVOT_CACHE_DIR/builtin-sparse/`: every image's features
+(`images/<key>.npz`, keyed by the image's bytes and the SIFT options), the database after descriptor
+matching (`matches-<key>.db`) and after verification (`<key>.db`). A run copies back the furthest step
+with its key: a verified database; or a matched one, which gets the run's cameras and is only verified
+(COLMAP's matchers skip the pairs whose descriptor matches a database already holds); or else a new
+database with the stored features of the images that have them, SIFT running on the others only.
+Extraction, matching and verification are deterministic for a seed, so a copy is what the run would have
+computed.
 """
 
 from __future__ import annotations
@@ -171,15 +174,25 @@ def _digest(document: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(document, sort_keys=True).encode()).hexdigest()
 
 
-def features_key(model: pycolmap.Reconstruction, image_dir: Path, options: SparseOptions) -> str:
-    """What the extracted features depend on: the images (ids, names, cameras, bytes), SIFT options, pycolmap."""
-    images = []
-    for image_id in sorted(model.images):
-        image = model.images[image_id]
-        digest = hashlib.sha256((image_dir / image.name).read_bytes()).hexdigest()
-        images.append([image_id, image.name, image.camera_id, digest])
-    extraction = {name: getattr(options, name) for name in EXTRACTION_OPTIONS}
-    return _digest({"pycolmap": pycolmap.__version__, "images": images, "options": extraction})
+def image_digests(model: pycolmap.Reconstruction, image_dir: Path) -> dict[int, str]:
+    """SHA-256 of each image file of `model`, by image id."""
+    return {i: hashlib.sha256((image_dir / model.images[i].name).read_bytes()).hexdigest() for i in model.images}
+
+
+def _extraction(options: SparseOptions) -> dict[str, Any]:
+    return {"pycolmap": pycolmap.__version__, **{name: getattr(options, name) for name in EXTRACTION_OPTIONS}}
+
+
+def features_key(model: pycolmap.Reconstruction, digests: dict[int, str], options: SparseOptions) -> str:
+    """What the database after extraction depends on: the images (ids, names, cameras, `image_digests`),
+    the SIFT options and pycolmap."""
+    images = [[i, model.images[i].name, model.images[i].camera_id, digests[i]] for i in sorted(model.images)]
+    return _digest({"images": images, "options": _extraction(options)})
+
+
+def image_features_key(digest: str, options: SparseOptions) -> str:
+    """What one image's features depend on: its bytes (their SHA-256), the SIFT options and pycolmap."""
+    return _digest({"image": digest, "options": _extraction(options)})
 
 
 def matches_key(model: pycolmap.Reconstruction, features: str, options: SparseOptions) -> str:
@@ -234,20 +247,62 @@ def _store_unverified(database: Path, cached: Path) -> None:
     unverified.unlink()
 
 
-def _extract(database: Path, model: pycolmap.Reconstruction, image_dir: Path, options: SparseOptions) -> None:
-    """A new `database` with the model's images and their SIFT features."""
+def _write_stored_features(database: Path, entries: dict[int, Path]) -> None:
+    """Write each image's stored keypoints and descriptors (`entries`: image id -> `.npz`) into `database`."""
+    handle = pycolmap.Database.open(str(database))
+    try:
+        for image_id, entry in entries.items():
+            with np.load(entry) as stored:
+                kind = pycolmap.FeatureExtractorType.__members__[str(stored["type"])]
+                handle.write_keypoints(image_id, stored["keypoints"])
+                handle.write_descriptors(image_id, pycolmap.FeatureDescriptors(kind, stored["descriptors"]))
+    finally:
+        handle.close()
+
+
+def _store_features(database: Path, entries: dict[int, Path]) -> None:
+    """Keep the keypoints and descriptors of the `entries`' images (id -> `.npz`), each file atomically."""
+    handle = pycolmap.Database.open(str(database))
+    try:
+        for image_id, entry in entries.items():
+            descriptors = handle.read_descriptors(image_id)
+            with atomic_open(entry, "wb", encoding=None) as target:
+                np.savez(
+                    target,
+                    keypoints=handle.read_keypoints(image_id),
+                    descriptors=descriptors.data,
+                    type=descriptors.type.name,
+                )
+    finally:
+        handle.close()
+
+
+def _extract(
+    database: Path, model: pycolmap.Reconstruction, image_dir: Path, options: SparseOptions, store: dict[int, Path]
+) -> int:
+    """A new `database` with the model's images and their SIFT features; returns how many were extracted.
+
+    `store` names each image's features file in the cache (empty: no cache): images that have one get
+    its features, SIFT runs on the others (COLMAP's extractor reads only the images it is given), and their
+    features are stored.
+    """
     _prepare_database(database, model)
-    extraction = pycolmap.FeatureExtractionOptions()
-    extraction.sift.max_num_features = options.max_num_features
-    extraction.sift.peak_threshold = options.peak_threshold
-    names = [model.images[i].name for i in sorted(model.images)]
-    pycolmap.extract_features(
-        str(database),
-        str(image_dir),
-        image_names=names,
-        extraction_options=extraction,
-        device=pycolmap.Device.cpu,
-    )
+    stored = {i: entry for i, entry in store.items() if entry.is_file()}
+    _write_stored_features(database, stored)
+    missing = [i for i in sorted(model.images) if i not in stored]
+    if missing:
+        extraction = pycolmap.FeatureExtractionOptions()
+        extraction.sift.max_num_features = options.max_num_features
+        extraction.sift.peak_threshold = options.peak_threshold
+        pycolmap.extract_features(
+            str(database),
+            str(image_dir),
+            image_names=[model.images[i].name for i in missing],
+            extraction_options=extraction,
+            device=pycolmap.Device.cpu,
+        )
+        _store_features(database, {i: store[i] for i in missing if i in store})
+    return len(missing)
 
 
 def _triangulation_options(options: SparseOptions, seed: int) -> pycolmap.IncrementalPipelineOptions:
@@ -276,14 +331,15 @@ def triangulate_fixed(
     work_dir.mkdir(parents=True, exist_ok=True)
     database = work_dir / "database.db"
     folder = cache_dir() / CACHE_SUBDIR
-    verified = unverified = featured = None
+    verified = unverified = None
+    store: dict[int, Path] = {}
     if options.cache:
-        features = features_key(model, image_dir, options)
-        matches = matches_key(model, features, options)
-        featured = folder / f"features-{features}.db"
+        digests = image_digests(model, image_dir)
+        matches = matches_key(model, features_key(model, digests, options), options)
         unverified = folder / f"matches-{matches}.db"
         verified = folder / f"{matching_key(model, matches, seed)}.db"
-    timings: dict[str, Any] = {"features_s": 0.0, "matching_s": 0.0}
+        store = {i: folder / "images" / f"{image_features_key(d, options)}.npz" for i, d in digests.items()}
+    timings: dict[str, Any] = {"features_s": 0.0, "matching_s": 0.0, "features_extracted": 0}
     if verified is not None and verified.is_file():
         shutil.copyfile(verified, database)
         timings["cache"] = "hit"
@@ -293,15 +349,10 @@ def triangulate_fixed(
             shutil.copyfile(unverified, database)
             _use_cameras(database, model)
             timings["cache"] = "matches"
-        elif featured is not None and featured.is_file():
-            shutil.copyfile(featured, database)
-            _use_cameras(database, model)
-            timings["cache"] = "features"
         else:
-            _extract(database, model, image_dir, options)
-            if featured is not None:
-                _store_in_cache(database, featured)
-            timings["cache"] = "stored" if options.cache else "off"
+            extracted = _extract(database, model, image_dir, options, store)
+            timings["features_extracted"] = extracted
+            timings["cache"] = "off" if not options.cache else "stored" if extracted else "features"
         timings["features_s"] = time.perf_counter() - mark
         mark = time.perf_counter()
         _match(database, model, options, seed)  # only verifies the pairs a "matches" copy holds
