@@ -41,7 +41,7 @@ from pivot_testbed.export.layout import IMAGES
 from pivot_testbed.fsutil import atomic_write_bytes, atomic_write_text
 
 TRAIN_SUMMARY = "train.json"
-IMPLEMENTATION_VERSION = 4
+IMPLEMENTATION_VERSION = 5
 """Bump when a change alters results, so earlier runs are not mistaken for current ones."""
 
 

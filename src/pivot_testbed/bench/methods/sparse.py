@@ -24,8 +24,8 @@ matching (`matches-<key>.db`) and after verification (`<key>.db`). A run copies 
 with its key: a verified database; or a matched one, which gets the run's cameras and is only verified
 (COLMAP's matchers skip the pairs whose descriptor matches a database already holds); or else a new
 database with the stored features of the images that have them, SIFT running on the others only.
-Extraction, matching and verification are deterministic for a seed, so a copy is what the run would have
-computed.
+Extraction, matching (on one thread: `MATCHER_THREADS`) and verification are deterministic for a seed, so a
+copy is what the run would have computed.
 """
 
 from __future__ import annotations
@@ -55,6 +55,11 @@ MATCHING_OPTIONS = (
 )
 """With `EXTRACTION_OPTIONS`, the `SparseOptions` fields that change the database after matching (the rest act
 on triangulation)."""
+MATCHER_THREADS = 1
+"""COLMAP's CPU matcher with several threads now and then returns fewer descriptor matches for a pair from
+the same features (seen: 70 instead of 297 for the first image's pairs, in about 1 of 12 runs of the cache
+test on these 2 cores), so runs were not reproducible; one thread gave the same matches in 70 of 70 runs,
+at about 1.6x the matching time. Part of the `matches_key`."""
 
 
 @dataclass(frozen=True)
@@ -148,21 +153,33 @@ def _match(path: Path, model: pycolmap.Reconstruction, options: SparseOptions, s
     """Verified matches in the database: exhaustive, or sequential + spatial for many images."""
     verification = pycolmap.TwoViewGeometryOptions()
     verification.ransac.random_seed = seed
+    matching = pycolmap.FeatureMatchingOptions()
+    matching.num_threads = MATCHER_THREADS
     if model.num_images() <= options.exhaustive_max_images:
-        pycolmap.match_exhaustive(str(path), verification_options=verification, device=pycolmap.Device.cpu)
+        pycolmap.match_exhaustive(
+            str(path), matching_options=matching, verification_options=verification, device=pycolmap.Device.cpu
+        )
         return
     sequential = pycolmap.SequentialPairingOptions()
     sequential.overlap = options.sequential_overlap
     sequential.quadratic_overlap = False
     pycolmap.match_sequential(
-        str(path), pairing_options=sequential, verification_options=verification, device=pycolmap.Device.cpu
+        str(path),
+        pairing_options=sequential,
+        matching_options=matching,
+        verification_options=verification,
+        device=pycolmap.Device.cpu,
     )
     spatial = pycolmap.SpatialPairingOptions()
     spatial.ignore_z = False  # drones fly at several altitudes: height separates views
     spatial.max_num_neighbors = options.spatial_neighbours
     spatial.max_distance = 2.0 * _write_position_priors(path, model) + 1e-9
     pycolmap.match_spatial(
-        str(path), pairing_options=spatial, verification_options=verification, device=pycolmap.Device.cpu
+        str(path),
+        pairing_options=spatial,
+        matching_options=matching,
+        verification_options=verification,
+        device=pycolmap.Device.cpu,
     )
 
 
@@ -196,12 +213,13 @@ def image_features_key(digest: str, options: SparseOptions) -> str:
 
 
 def matches_key(model: pycolmap.Reconstruction, features: str, options: SparseOptions) -> str:
-    """What the descriptor matches depend on: the features (their `features_key`), the matching options,
-    and the camera centres when spatial matching uses them (not the cameras: SIFT matching without guidance
-    compares descriptors only)."""
+    """What the descriptor matches depend on: the features (their `features_key`), the matching options
+    (and `MATCHER_THREADS`), and the camera centres when spatial matching uses them (not the cameras: SIFT
+    matching without guidance compares descriptors only)."""
     document: dict[str, Any] = {
         "features": features,
         "options": {name: getattr(options, name) for name in MATCHING_OPTIONS},
+        "matcher_threads": MATCHER_THREADS,
     }
     if model.num_images() > options.exhaustive_max_images:
         document["centres"] = _centres(model)
