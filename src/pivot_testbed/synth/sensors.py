@@ -119,16 +119,28 @@ def _check_non_negative(record: Any) -> None:
 
 @dataclass(frozen=True)
 class CalibrationErrorModel:
-    """How far a physical calibration lies from the true camera (one draw per calibration file)."""
+    """How far a physical calibration lies from the true camera (one draw per calibration file).
 
-    focal_rel_sigma: float = 0.005
+    The defaults are sized from v1's own files (`shared/fixtures/pivot_v1`), which calibrate the same lens
+    twice per lens type: the 16:9 photo mode is a crop of the 4:3 sensor, so after cropping and scaling
+    the two calibrations should agree, and their differences are those of two independent draws (sigma
+    times the square root of 2). Standard lens, 16:9 against 4:3: focal -1.09 %, principal point (-82, +8)
+    px at 3840 wide, k1 -0.018, p1 +0.0015, p2 -0.0068; wide lens: focal +0.62 %, principal point
+    (+1, +10) px. Hence focal 0.6 %, k1 0.013, p1/p2 0.0035. The principal point keeps 12 px: three of
+    its four differences are 1-10 px, and COLMAP does not refine it, so the optimized poses absorb its
+    error as a rotation of (error / focal) radians. The fisheye coefficients trade off against each
+    other (k1 differs by 0.06 with k2..k4 compensating), so they are not used for the radial sigma, which
+    both models share.
+    """
+
+    focal_rel_sigma: float = 0.006
     """Standard deviation of the relative focal length error (fx and fy share it, plus a tenth of it each)."""
     principal_point_sigma_px: float = 12.0
     """Standard deviation of the principal point error per axis, pixels at a 3840-pixel-wide image."""
-    radial_sigma: float = 0.006
+    radial_sigma: float = 0.013
     """Standard deviation of the error of the first radial coefficient (OPENCV k1, fisheye k1); the next
     coefficients get half, a quarter ... of it."""
-    tangential_sigma: float = 0.0003
+    tangential_sigma: float = 0.0035
     """Standard deviation of the error of p1 and p2 (OPENCV)."""
     rms_px: float = 5.0
     """Reprojection RMS the calibration reports, pixels at a 3840-pixel-wide image (v1: 4-6 px)."""
