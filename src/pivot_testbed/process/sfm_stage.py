@@ -160,7 +160,7 @@ def run_sfm_stage(scene: Scene, scene_dir: Path, config: ProcessConfig) -> tuple
             config.max_num_features,
         )
     with timings.step("matching"):
-        match(sfm_dir / "database.db", config.matching, config.matching_options)
+        match(sfm_dir / "database.db", config.matching, config.matching_options, seed=config.seed)
     with timings.step("mapping"):
         mapping = map_incremental(
             sfm_dir / "database.db",

@@ -13,6 +13,12 @@ from numpy.typing import NDArray
 from pivot_testbed.scene.model import Intrinsics
 from pivot_testbed.sfm.colmap_log import quiet_colmap
 
+EXTRACTOR_THREADS = 1
+"""COLMAP's extractor numbers the images as its threads finish them, so with several threads the image ids
+(and with them the mapper's choices: 41,053 against 41,054 points for the demo, identical features and
+matches) change from run to run; with one thread, and `sfm.matching.MATCHER_THREADS`, the same capture
+processes to the same scene.json, byte for byte (tiny: 16.5 s against 13.7 s with all threads)."""
+
 
 @dataclass(frozen=True)
 class SfmCamera:
@@ -76,6 +82,7 @@ def build_database(
         database.close()
 
     extraction = pycolmap.FeatureExtractionOptions()
+    extraction.num_threads = EXTRACTOR_THREADS
     extraction.max_image_size = max_image_size
     extraction.sift.max_num_features = max_num_features
     for camera in cameras:

@@ -45,6 +45,7 @@ from numpy.typing import NDArray
 from pivot_testbed.fsutil import atomic_open
 from pivot_testbed.geometry.frames import invert_pose
 from pivot_testbed.metrics.weights import cache_dir
+from pivot_testbed.sfm.matching import MATCHER_THREADS, feature_matching_options
 
 CACHE_SUBDIR = "builtin-sparse"
 EXTRACTION_OPTIONS = ("max_num_features", "peak_threshold")
@@ -55,11 +56,6 @@ MATCHING_OPTIONS = (
 )
 """With `EXTRACTION_OPTIONS`, the `SparseOptions` fields that change the database after matching (the rest act
 on triangulation)."""
-MATCHER_THREADS = 1
-"""COLMAP's CPU matcher with several threads now and then returns fewer descriptor matches for a pair from
-the same features (seen: 70 instead of 297 for the first image's pairs, in about 1 of 12 runs of the cache
-test on these 2 cores), so runs were not reproducible; one thread gave the same matches in 70 of 70 runs,
-at about 1.6x the matching time. Part of the `matches_key`."""
 
 
 @dataclass(frozen=True)
@@ -153,8 +149,7 @@ def _match(path: Path, model: pycolmap.Reconstruction, options: SparseOptions, s
     """Verified matches in the database: exhaustive, or sequential + spatial for many images."""
     verification = pycolmap.TwoViewGeometryOptions()
     verification.ransac.random_seed = seed
-    matching = pycolmap.FeatureMatchingOptions()
-    matching.num_threads = MATCHER_THREADS
+    matching = feature_matching_options()
     if model.num_images() <= options.exhaustive_max_images:
         pycolmap.match_exhaustive(
             str(path), matching_options=matching, verification_options=verification, device=pycolmap.Device.cpu
