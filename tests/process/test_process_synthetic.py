@@ -9,9 +9,11 @@ import pytest
 from typer.testing import CliRunner
 
 from pivot_testbed.cli.main import app
+from pivot_testbed.process.pipeline import process_capture
 from pivot_testbed.scene.enums import CaptureMode, IntrinsicsSource, PoseSource
-from pivot_testbed.scene.io import load_scene
+from pivot_testbed.scene.io import load_scene, save_scene
 from pivot_testbed.synth.ground_truth import GroundTruth
+from pivot_testbed.synth.truth_in_scene import attach_ground_truth
 
 
 @pytest.mark.slow
@@ -53,3 +55,16 @@ def test_tiny_capture_is_geo_registered_and_timed(tiny_scene: Path) -> None:
     assert scene.provenance["process"]["georegistration"]["gps_correlation_time_s"] == 30.0
     log = (tiny_scene / "process.log").read_text()
     assert "timings: frames" in log and "sfm.georegistration" in log and "outside COLMAP" in log
+
+
+@pytest.mark.slow
+def test_processing_the_same_capture_again_gives_the_same_scene(
+    tiny_scene: Path, tiny_dir: Path, tiny_truth: GroundTruth, tmp_path: Path
+) -> None:
+    """One thread each for COLMAP's extractor, matcher and mapper, seeded RANSAC and mapping: a second run
+    of `pivot process` writes the same scene.json, byte for byte."""
+    again = tmp_path / "again"
+    report = process_capture(tiny_dir, again)
+    assert report.scene is not None
+    save_scene(attach_ground_truth(report.scene, tiny_truth), again)
+    assert (again / "scene.json").read_bytes() == (tiny_scene / "scene.json").read_bytes()

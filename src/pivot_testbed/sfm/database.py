@@ -14,10 +14,10 @@ from pivot_testbed.scene.model import Intrinsics
 from pivot_testbed.sfm.colmap_log import quiet_colmap
 
 EXTRACTOR_THREADS = 1
-"""COLMAP's extractor numbers the images as its threads finish them, so with several threads the image ids
-(and with them the mapper's choices: 41,053 against 41,054 points for the demo, identical features and
-matches) change from run to run; with one thread, and `sfm.matching.MATCHER_THREADS`, the same capture
-processes to the same scene.json, byte for byte (tiny: 16.5 s against 13.7 s with all threads)."""
+"""COLMAP's extractor numbers the images as its threads finish them, so with several threads the image ids,
+and with them the mapper's choices, change from run to run (the features are the same). With one thread,
+`sfm.matching.MATCHER_THREADS` and the mapper's `num_threads=1`, the same capture processes to the same
+scene.json, byte for byte (the demo: extraction about 70 s against 38 s on two threads)."""
 
 
 @dataclass(frozen=True)

@@ -37,8 +37,11 @@ class MappingOptions:
     model is used. Off, a first model that stops early (a weak initial pair) is all there is."""
     extract_colors: bool = True
     """Colour the sparse points from the images [`extract_colors`]."""
-    num_threads: int = -1
-    """Threads for COLMAP (-1: all cores) [`num_threads`]."""
+    num_threads: int = 1
+    """Threads for COLMAP's mapper (-1: all cores) [`num_threads`]. One by default: with several, its
+    bundle adjustments come out slightly different each run (the demo: 41,053 against 41,054 points,
+    focal lengths 0.03 px apart), with one the same capture processes to the same scene.json, and on these
+    2 cores the mapper took 74 s on one thread against 62 s on two."""
 
     def __post_init__(self) -> None:
         if not self.global_ba_ratio > 1.0:
