@@ -1,5 +1,7 @@
 """COLMAP reconstructs the tiny capture: >= 95 % of its frames registered, camera centres within 1 % of
-the scene size of the truth after a Sim(3) alignment. Exhaustive matching, no pose priors."""
+the scene size of the truth after a Sim(3) alignment. Exhaustive matching, no pose priors, every COLMAP
+step on one thread as in `pivot process`: with two threads the result changes run to run, and one CI run
+(with the v1-sized calibration error as the starting intrinsics) ended with one camera 54 m off."""
 
 from __future__ import annotations
 
@@ -64,7 +66,7 @@ def test_colmap_registers_the_tiny_capture(tiny_dir: Path, tiny_truth: GroundTru
     names, true_poses = _images(tiny_dir, tiny_truth, images)
     database = tmp_path / "database.db"
     extraction = pycolmap.FeatureExtractionOptions()
-    extraction.num_threads = 2
+    extraction.num_threads = 1
     for trajectory in tiny_truth.trajectories:
         # one camera per trajectory, started from its calibration (refined by bundle adjustment)
         reader = pycolmap.ImageReaderOptions()
@@ -75,10 +77,10 @@ def test_colmap_registers_the_tiny_capture(tiny_dir: Path, tiny_truth: GroundTru
             reader_options=reader, extraction_options=extraction, device=pycolmap.Device.cpu,
         )  # fmt: skip
     matching = pycolmap.FeatureMatchingOptions()
-    matching.num_threads = 2
+    matching.num_threads = 1
     pycolmap.match_exhaustive(database, matching_options=matching, device=pycolmap.Device.cpu)
     options = pycolmap.IncrementalPipelineOptions()
-    options.num_threads = 2
+    options.num_threads = 1
     options.random_seed = 0
     reconstructions = pycolmap.incremental_mapping(database, images, tmp_path / "sparse", options=options)
     model = max(reconstructions.values(), key=lambda r: r.num_reg_images())
