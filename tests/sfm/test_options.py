@@ -56,7 +56,7 @@ def test_mapping_options_are_validated(kwargs: dict[str, float]) -> None:
 
 
 @pytest.mark.parametrize(
-    "kwargs", [{"sequential_overlap": 0}, {"spatial_neighbors": -1}, {"spatial_max_distance_m": 0.0}]
+    "kwargs", [{"sequential_overlap": 0}, {"spatial_neighbors": -1}, {"spatial_max_distance": 0.0}]
 )
 def test_matching_options_are_validated(kwargs: dict[str, float]) -> None:
     with pytest.raises(ValueError):

@@ -39,16 +39,17 @@ class MatchingOptions:
     """Neighbours in capture order matched with each image."""
     spatial_neighbors: int = 12
     """Nearest measured positions matched with each image (any trajectory)."""
-    spatial_max_distance_m: float = 60.0
-    """Farthest measured distance at which two images count as spatial neighbours (metres)."""
+    spatial_max_distance: float = 60.0
+    """Farthest distance between two position priors at which their images count as spatial neighbours, in
+    the priors' units (metres for `pivot process`, export units for the built-in method)."""
 
     def __post_init__(self) -> None:
         if self.sequential_overlap < 1:
             raise ValueError(f"MatchingOptions.sequential_overlap must be >= 1, got {self.sequential_overlap!r}")
         if self.spatial_neighbors < 0:
             raise ValueError(f"MatchingOptions.spatial_neighbors must be >= 0, got {self.spatial_neighbors!r}")
-        if not self.spatial_max_distance_m > 0:
-            raise ValueError(f"MatchingOptions.spatial_max_distance_m must be > 0, got {self.spatial_max_distance_m!r}")
+        if not self.spatial_max_distance > 0:
+            raise ValueError(f"MatchingOptions.spatial_max_distance must be > 0, got {self.spatial_max_distance!r}")
 
 
 def match(
@@ -81,7 +82,7 @@ def match(
         spatial = pycolmap.SpatialPairingOptions()
         spatial.ignore_z = False  # drones fly at several altitudes: height separates views
         spatial.max_num_neighbors = options.spatial_neighbors
-        spatial.max_distance = options.spatial_max_distance_m
+        spatial.max_distance = options.spatial_max_distance
         pycolmap.match_spatial(
             str(database_path),
             pairing_options=spatial,

@@ -45,7 +45,7 @@ from numpy.typing import NDArray
 from pivot_testbed.fsutil import atomic_open
 from pivot_testbed.geometry.frames import invert_pose
 from pivot_testbed.metrics.weights import cache_dir
-from pivot_testbed.sfm.matching import MATCHER_THREADS, feature_matching_options
+from pivot_testbed.sfm.matching import MATCHER_THREADS, MatchingOptions, MatchingPlan, match
 
 CACHE_SUBDIR = "builtin-sparse"
 EXTRACTION_OPTIONS = ("max_num_features", "peak_threshold")
@@ -147,35 +147,16 @@ def _write_position_priors(path: Path, model: pycolmap.Reconstruction) -> float:
 
 def _match(path: Path, model: pycolmap.Reconstruction, options: SparseOptions, seed: int) -> None:
     """Verified matches in the database: exhaustive, or sequential + spatial for many images."""
-    verification = pycolmap.TwoViewGeometryOptions()
-    verification.ransac.random_seed = seed
-    matching = feature_matching_options()
     if model.num_images() <= options.exhaustive_max_images:
-        pycolmap.match_exhaustive(
-            str(path), matching_options=matching, verification_options=verification, device=pycolmap.Device.cpu
-        )
+        match(path, MatchingPlan.EXHAUSTIVE, seed=seed)
         return
-    sequential = pycolmap.SequentialPairingOptions()
-    sequential.overlap = options.sequential_overlap
-    sequential.quadratic_overlap = False
-    pycolmap.match_sequential(
-        str(path),
-        pairing_options=sequential,
-        matching_options=matching,
-        verification_options=verification,
-        device=pycolmap.Device.cpu,
+    spatial_reach = 2.0 * _write_position_priors(path, model) + 1e-9
+    plan_options = MatchingOptions(
+        sequential_overlap=options.sequential_overlap,
+        spatial_neighbors=options.spatial_neighbours,
+        spatial_max_distance=spatial_reach,
     )
-    spatial = pycolmap.SpatialPairingOptions()
-    spatial.ignore_z = False  # drones fly at several altitudes: height separates views
-    spatial.max_num_neighbors = options.spatial_neighbours
-    spatial.max_distance = 2.0 * _write_position_priors(path, model) + 1e-9
-    pycolmap.match_spatial(
-        str(path),
-        pairing_options=spatial,
-        matching_options=matching,
-        verification_options=verification,
-        device=pycolmap.Device.cpu,
-    )
+    match(path, MatchingPlan.SEQUENTIAL_SPATIAL, plan_options, seed=seed)
 
 
 def _centres(model: pycolmap.Reconstruction) -> dict[int, list[float]]:
