@@ -77,9 +77,7 @@ def _gps_exif(lat: tuple, lat_ref: bytes, lon: tuple, lon_ref: bytes, **extra: d
     return piexif.dump({"GPS": gps, **extra})
 
 
-def _jpeg(
-    path: Path, exif: bytes | None = None, xmp: bytes | None = None, size: tuple[int, int] = (64, 48)
-) -> Path:
+def _jpeg(path: Path, exif: bytes | None = None, xmp: bytes | None = None, size: tuple[int, int] = (64, 48)) -> Path:
     image = Image.fromarray(np.full((size[1], size[0], 3), 128, np.uint8))
     options: dict[str, bytes] = {}
     if exif is not None:
@@ -189,9 +187,7 @@ def test_nan_and_unparseable_numbers_are_refused(tmp_path: Path) -> None:
     _raises(_jpeg(tmp_path / "n1.jpg", nan_exif), "GPSLatitude")
     nan_xmp = _xmp('drone-dji:GpsLatitude="nan" drone-dji:GpsLongitude="7.0"')
     _raises(_jpeg(tmp_path / "n2.jpg", xmp=nan_xmp), "GpsLatitude")
-    bad_yaw = _xmp(
-        'drone-dji:GpsLatitude="46.0" drone-dji:GpsLongitude="7.0" drone-dji:GimbalYawDegree="+4a.0"'
-    )
+    bad_yaw = _xmp('drone-dji:GpsLatitude="46.0" drone-dji:GpsLongitude="7.0" drone-dji:GimbalYawDegree="+4a.0"')
     error = _raises(_jpeg(tmp_path / "n3.jpg", xmp=bad_yaw), "GimbalYawDegree")
     assert "+4a.0" in error.reason
     bad_flag = _xmp('drone-dji:GpsLatitude="46.0" drone-dji:GpsLongitude="7.0" drone-dji:RtkFlag="fixed"')

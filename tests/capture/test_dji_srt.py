@@ -270,10 +270,7 @@ def test_bad_values(tmp_path: Path, payload: str, field: str) -> None:
 
 def test_small_variants(tmp_path: Path) -> None:
     """n/a values, a bare bracket shutter in seconds, EV as a fraction, a latin-1 degree sign."""
-    text = (
-        "1\r\n00:00:00,000 --> 00:00:01,000\r\n"
-        "[iso: n/a] [shutter: 2.5] [ev: -1/3] G.PRY (-90.0°, 0.0°, 12.5°)\r\n"
-    )
+    text = "1\r\n00:00:00,000 --> 00:00:01,000\r\n[iso: n/a] [shutter: 2.5] [ev: -1/3] G.PRY (-90.0°, 0.0°, 12.5°)\r\n"
     (cue,) = read_srt(_srt(tmp_path, text, encoding="latin-1"))
     assert cue.iso is None
     assert cue.exposure_time_s == 2.5

@@ -73,12 +73,8 @@ def test_round_trip_through_the_reader(tmp_path: Path) -> None:
     assert np.allclose(s.height_m, [r.height_m for r in rows], rtol=0, atol=TENTH)
     assert np.allclose(s.altitude_m, [r.altitude_m for r in rows], rtol=0, atol=TENTH)
     assert np.allclose(s.flight_roll_deg, [r.flight_roll_deg for r in rows], rtol=0, atol=TENTH)
-    assert np.allclose(
-        s.flight_yaw_deg, _wrap(np.array([r.flight_yaw_deg for r in rows])), rtol=0, atol=TENTH
-    )
-    assert np.allclose(
-        s.gimbal_yaw_deg, _wrap(np.array([r.gimbal_yaw_deg for r in rows])), rtol=0, atol=TENTH
-    )
+    assert np.allclose(s.flight_yaw_deg, _wrap(np.array([r.flight_yaw_deg for r in rows])), rtol=0, atol=TENTH)
+    assert np.allclose(s.gimbal_yaw_deg, _wrap(np.array([r.gimbal_yaw_deg for r in rows])), rtol=0, atol=TENTH)
     assert np.all(s.flight_yaw_deg < 180) and np.all(s.gimbal_yaw_deg >= -180)
     assert np.all(s.flight_pitch_deg == -5.0) and np.all(s.gimbal_pitch_deg == -90.0)
     assert log.gimbal_mode == tuple(r.gimbal_mode for r in rows)

@@ -76,13 +76,9 @@ def test_round_trip_through_the_reader(tmp_path: Path) -> None:
     for i, (frame, cue) in enumerate(zip(frames, cues, strict=True)):
         assert cue.index == cue.frame_count == i + 1
         assert cue.start_s == round(frame.time_s * 1000) / 1000
-        assert cue.end_s == (
-            round(frames[i + 1].time_s * 1000) / 1000 if i + 1 < len(frames) else cue.start_s + 0.033
-        )
+        assert cue.end_s == (round(frames[i + 1].time_s * 1000) / 1000 if i + 1 < len(frames) else cue.start_s + 0.033)
         assert cue.diff_time_s == (0.033 if i == 0 else round(cue.start_s - cues[i - 1].start_s, 3))
-        assert cue.timestamp == frame.timestamp.replace(
-            microsecond=frame.timestamp.microsecond // 1000 * 1000
-        )
+        assert cue.timestamp == frame.timestamp.replace(microsecond=frame.timestamp.microsecond // 1000 * 1000)
         assert cue.latitude_deg == pytest.approx(frame.latitude_deg, abs=5e-7)
         assert cue.longitude_deg == pytest.approx(frame.longitude_deg, abs=5e-7)
         assert cue.relative_altitude_m == pytest.approx(frame.relative_altitude_m, abs=5e-4)

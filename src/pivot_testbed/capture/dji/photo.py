@@ -198,9 +198,7 @@ def _finite(path: Path, field: str, text: str) -> float:
 # --- position ----------------------------------------------------------------------------------------
 
 
-def _position(
-    path: Path, xmp: Mapping[str, str], gps: Mapping[int, Any]
-) -> tuple[float, float, PositionSource]:
+def _position(path: Path, xmp: Mapping[str, str], gps: Mapping[int, Any]) -> tuple[float, float, PositionSource]:
     lat = _xmp_float(path, xmp, "GpsLatitude")
     lon = _xmp_float(path, xmp, "GpsLongitude")
     if lon is None:

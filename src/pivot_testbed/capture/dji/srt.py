@@ -159,9 +159,7 @@ def _parse_cue(path: Path, block: list[Line]) -> SrtCue:
         raise TelemetryError(path, "cue", f"expected a cue number, got {index_text.strip()!r}", index_line)
     if not rest or not (match := _TIMECODE.fullmatch(rest[0][1].strip())):
         got = rest[0][1].strip() if rest else "end of cue"
-        raise TelemetryError(
-            path, "timecode", f"expected 'HH:MM:SS,mmm --> HH:MM:SS,mmm', got {got!r}", index_line + 1
-        )
+        raise TelemetryError(path, "timecode", f"expected 'HH:MM:SS,mmm --> HH:MM:SS,mmm', got {got!r}", index_line + 1)
     g = [int(x) for x in match.groups()]
     start = ((g[0] * 60 + g[1]) * 60 + g[2]) * 1000 + g[3]  # milliseconds, exact
     end = ((g[4] * 60 + g[5]) * 60 + g[6]) * 1000 + g[7]
