@@ -13,12 +13,6 @@ from numpy.typing import NDArray
 from pivot_testbed.scene.model import Intrinsics
 from pivot_testbed.sfm.colmap_log import quiet_colmap
 
-EXTRACTOR_THREADS = 1
-"""COLMAP's extractor numbers the images as its threads finish them, so with several threads the image ids,
-and with them the mapper's choices, change from run to run (the features are the same). With one thread,
-`sfm.matching.MATCHER_THREADS` and the mapper's `num_threads=1`, the same capture processes to the same
-scene.json, byte for byte (the demo: extraction about 70 s against 38 s on two threads)."""
-
 
 @dataclass(frozen=True)
 class SfmCamera:
@@ -67,6 +61,12 @@ def build_database(
     """Create the database: cameras, SIFT features per camera, and Cartesian position priors.
 
     Returns the COLMAP camera id of each camera key. An existing database file is replaced.
+
+    The rigs, frames and images are written before extraction (`_register_images`): COLMAP's extractor
+    numbers the images it creates in the order its threads finish them, which changed the image ids, and
+    with them the mapper's choices, from run to run. Images it finds in the database keep their ids, so
+    extraction runs on every core and the same capture still processes to the same database (the demo:
+    features, ids and frames equal to a one-thread extraction; 49 s against 70 s on two cores).
     """
     quiet_colmap()
     database_path.parent.mkdir(parents=True, exist_ok=True)
@@ -75,14 +75,8 @@ def build_database(
     for image in images:
         if image.camera_key not in keys:
             raise ValueError(f"image {image.name}: unknown camera {image.camera_key!r}")
-    database = pycolmap.Database.open(str(database_path))
-    try:
-        camera_ids = {camera.key: database.write_camera(colmap_camera(camera.intrinsics)) for camera in cameras}
-    finally:
-        database.close()
-
+    camera_ids = _register_images(database_path, cameras, images)
     extraction = pycolmap.FeatureExtractionOptions()
-    extraction.num_threads = EXTRACTOR_THREADS
     extraction.max_image_size = max_image_size
     extraction.sift.max_num_features = max_num_features
     for camera in cameras:
@@ -104,11 +98,38 @@ def build_database(
     return camera_ids
 
 
+def _register_images(database_path: Path, cameras: Sequence[SfmCamera], images: Sequence[SfmImage]) -> dict[str, int]:
+    """Write each camera with its rig, then its images in the given order, each in a frame of its own (what
+    COLMAP's extractor writes for single-camera rigs); returns the camera id of each camera key."""
+    database = pycolmap.Database.open(str(database_path))
+    try:
+        camera_ids: dict[str, int] = {}
+        for camera in cameras:
+            camera_id = database.write_camera(colmap_camera(camera.intrinsics))
+            camera_ids[camera.key] = camera_id
+            rig = pycolmap.Rig()
+            rig.add_ref_sensor(pycolmap.sensor_t(type=pycolmap.SensorType.CAMERA, id=camera_id))
+            rig_id = database.write_rig(rig)
+            for entry in images:
+                if entry.camera_key != camera.key:
+                    continue
+                image = pycolmap.Image(name=entry.name, camera_id=camera_id)
+                image.image_id = database.write_image(image)
+                frame = pycolmap.Frame()
+                frame.rig_id = rig_id
+                frame.add_data_id(image.data_id)
+                image.frame_id = database.write_frame(frame)
+                database.update_image(image)
+    finally:
+        database.close()
+    return camera_ids
+
+
 def _write_priors(database_path: Path, images: Sequence[SfmImage]) -> None:
     database = pycolmap.Database.open(str(database_path))
     try:
         by_name = {image.name: image for image in database.read_all_images()}
-        missing = [image.name for image in images if image.name not in by_name]
+        missing = [image.name for image in images if not database.exists_keypoints(by_name[image.name].image_id)]
         if missing:
             raise ValueError(f"COLMAP could not read {len(missing)} image(s), e.g. {missing[0]}")
         database.clear_pose_priors()
