@@ -21,24 +21,22 @@ import json
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, fields
-from io import BytesIO
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from PIL import Image
 
 from pivot_testbed.bench.methods.cloud import PointStage, TrainedCloud, load_cloud, save_cloud
 from pivot_testbed.bench.methods.dense import DenseOptions, dense_points
 from pivot_testbed.bench.methods.environment import EnvironmentOptions, learn_environment
-from pivot_testbed.bench.methods.protocol import EvalCamera
+from pivot_testbed.bench.methods.protocol import EvalCamera, write_render
 from pivot_testbed.bench.methods.sparse import SparseOptions, SparsePoints, triangulate_fixed
 from pivot_testbed.bench.methods.splat import SplatCloud, SplatOptions, local_spacing, render_splats
 from pivot_testbed.bench.methods.training_views import TrainingView, read_model, read_training_views
 from pivot_testbed.export.condition import ExportFormat
 from pivot_testbed.export.layout import IMAGES
-from pivot_testbed.fsutil import atomic_write_bytes, atomic_write_text
+from pivot_testbed.fsutil import atomic_write_text
 
 TRAIN_SUMMARY = "train.json"
 IMPLEMENTATION_VERSION = 5
@@ -188,9 +186,4 @@ class BuiltinMethod:
                 self.config.splat,
                 trained.environment,
             )
-            buffer = BytesIO()
-            # Lossless either way; level 1 encodes several times faster than Pillow's default 6.
-            Image.fromarray(image).save(buffer, format="PNG", compress_level=1)
-            target = Path(out_dir) / f"{camera.id}.png"
-            target.parent.mkdir(parents=True, exist_ok=True)
-            atomic_write_bytes(target, buffer.getvalue())
+            write_render(out_dir, camera.id, image)

@@ -12,15 +12,18 @@ import json
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from io import BytesIO
 from pathlib import Path, PurePosixPath
 from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
+from PIL import Image
 from pydantic import ValidationError
 
 from pivot_testbed.export.condition import ExportFormat
 from pivot_testbed.export.layout import EVAL_CAMERAS
+from pivot_testbed.fsutil import atomic_write_bytes
 from pivot_testbed.scene.model import Intrinsics, check_rotation
 
 ROLES = ("seen", "unseen")
@@ -68,6 +71,17 @@ class Method(Protocol):
     def render(self, export_dir: Path, work_dir: Path, cameras: Sequence[EvalCamera], out_dir: Path) -> None:
         """Write `out_dir/<camera.id>.png` for every camera: 8-bit RGB, exactly its width x height."""
         ...
+
+
+def write_render(out_dir: Path, camera_id: str, image: NDArray[np.uint8]) -> Path:
+    """Write one rendering as `out_dir/<camera_id>.png` (8-bit RGB), atomically; returns its path."""
+    buffer = BytesIO()
+    # Lossless either way; level 1 encodes several times faster than Pillow's default 6.
+    Image.fromarray(image).save(buffer, format="PNG", compress_level=1)
+    target = Path(out_dir) / f"{camera_id}.png"
+    target.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(target, buffer.getvalue())
+    return target
 
 
 def _field(record: dict[str, Any], name: str, where: str) -> Any:
