@@ -1,4 +1,5 @@
-"""BM1-BM3 with the built-in method on the tiny synthetic scene: the paper's orderings, resuming, reports."""
+"""BM1-BM3 with the built-in method and the oracle on the tiny synthetic scene: the paper's orderings, resuming,
+reports."""
 
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ from pivot_testbed.scene.io import load_scene, save_scene
 
 SPEC = """
 name = "small"
-methods = ["builtin"]
+methods = ["builtin", "oracle"]
 seeds = [0]
 [benchmarks.BM1]
 train = ["orbit_inward_*"]
@@ -38,7 +39,7 @@ conditions = [{ poses = "OO", intrinsics = "optimized" }]
 [benchmarks.BM2]
 train = ["orbit_inward_*"]
 holdout = 0.15
-conditions = [{ poses = "OO" }, { poses = "MM" }, { poses = "TT" }]
+conditions = [{ poses = "OO" }, { poses = "MM" }, { poses = "TT", intrinsics = "true" }]
 [benchmarks.BM3]
 train = ["orbit_inward_*"]
 holdout = 0.15
@@ -74,7 +75,7 @@ def finished(scene_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     claim_run_root(run_root, spec)
     plans = resolve(spec, load_scene(scene_dir), scene_dir).runs
     outcomes = run_all(plans, run_root)
-    assert not any(o.skipped for o in outcomes) and len(outcomes) == 7
+    assert not any(o.skipped for o in outcomes) and len(outcomes) == 14
     return run_root
 
 
@@ -90,7 +91,7 @@ def test_pose_sources_order_as_in_the_paper(finished: Path) -> None:
     rows = collect(finished)
     required = "benchmark scene method condition intrinsics trajectory frame_id role seed psnr ssim lpips chamfer_tr"
     assert set(rows.columns) >= set(required.split())
-    oo, mm, tt = (_mean_psnr(rows, benchmark="BM2", condition=c) for c in ("OO", "MM", "TT"))
+    oo, mm, tt = (_mean_psnr(rows, method="builtin", benchmark="BM2", condition=c) for c in ("OO", "MM", "TT"))
     print(f"OO {oo:.2f} MM {mm:.2f} TT {tt:.2f}")
     assert mm < oo - 1.0  # measured poses cost PSNR
     assert tt >= oo - 0.5  # true poses are at least as good as COLMAP's
@@ -104,7 +105,11 @@ def test_unseen_trajectories_are_reconstructed_worse(finished: Path) -> None:
     inside the orbits' coverage (their Chamfer distance is the seen frames'); the high orbit alone leaves the
     mid orbit, the low traversal and the stills unseen, as BM1's split does on a full scene."""
     rows = collect(finished)
-    bm1 = rows[rows.benchmark == "BM1_high"].groupby("role")[["psnr", "ssim", "lpips"]].mean()
+    bm1 = (
+        rows[(rows.benchmark == "BM1_high") & (rows.method == "builtin")]
+        .groupby("role")[["psnr", "ssim", "lpips"]]
+        .mean()
+    )
     print(bm1)
     assert bm1.loc["unseen", "psnr"] < bm1.loc["seen", "psnr"] - 1.0
     assert bm1.loc["unseen", "lpips"] > bm1.loc["seen", "lpips"]
@@ -113,10 +118,30 @@ def test_unseen_trajectories_are_reconstructed_worse(finished: Path) -> None:
 @pytest.mark.slow
 def test_calibrated_intrinsics_cost_psnr(finished: Path) -> None:
     rows = collect(finished)
-    optimized = _mean_psnr(rows, benchmark="BM3", intrinsics="optimized")
-    calibrated = _mean_psnr(rows, benchmark="BM3", intrinsics="calibrated")
+    optimized = _mean_psnr(rows, method="builtin", benchmark="BM3", intrinsics="optimized")
+    calibrated = _mean_psnr(rows, method="builtin", benchmark="BM3", intrinsics="calibrated")
     print(f"optimized {optimized:.2f} calibrated {calibrated:.2f}")
     assert calibrated < optimized - 0.1
+
+
+@pytest.mark.slow
+def test_the_oracle_bounds_the_builtin_method_and_shows_what_each_condition_costs(finished: Path) -> None:
+    """A perfect reconstruction scores higher than the built-in one everywhere, and loses far more to a
+    3% focal error (pixels several off) than the built-in method, whose blur hides part of it."""
+    rows = collect(finished)
+    for benchmark in ("BM1", "BM2", "BM3"):
+        assert _mean_psnr(rows, method="oracle", benchmark=benchmark) > _mean_psnr(
+            rows, method="builtin", benchmark=benchmark
+        )
+    cost = {
+        method: _mean_psnr(rows, method=method, benchmark="BM3", intrinsics="optimized")
+        - _mean_psnr(rows, method=method, benchmark="BM3", intrinsics="calibrated")
+        for method in ("builtin", "oracle")
+    }
+    print(cost)
+    assert cost["oracle"] > max(1.0, cost["builtin"])
+    oo, mm, tt = (_mean_psnr(rows, method="oracle", benchmark="BM2", condition=c) for c in ("OO", "MM", "TT"))
+    assert mm < oo - 3.0 and tt > oo
 
 
 def test_a_killed_run_is_redone_alone_and_never_collected_half_done(finished: Path, scene_dir: Path) -> None:
@@ -146,11 +171,13 @@ def test_report_tables_and_figures(finished: Path) -> None:
     out = finished / "report"
     for name in ("bm1_seen_unseen", "bm2_poses", "bm3_intrinsics", "per_trajectory"):
         assert (out / f"{name}.csv").is_file() and (out / f"{name}.tex").is_file() and (out / f"{name}.md").is_file()
-    bm2 = pd.read_csv(out / "bm2_poses.csv")
-    assert bm2.set_index("condition").loc["OO", "delta_psnr"] == 0.0
+    bm2 = pd.read_csv(out / "bm2_poses.csv").set_index(["method", "condition"])
+    assert bm2.loc[("builtin", "OO"), "delta_psnr"] == 0.0 and bm2.loc[("oracle", "OO"), "delta_psnr"] == 0.0
     for figure in ("bm1_chamfer_vs_lpips.png", "bm2_qualitative.png", "bm3_qualitative.png"):
         with Image.open(out / figure) as image:
             assert image.size[0] > 200
+    with Image.open(out / "bm2_qualitative.png") as grid:
+        assert grid.size[1] > 400  # a row of renders per method
     manifest = json.loads(next(finished.rglob("manifest.json")).read_text())
     assert {"spec", "package", "git_commit", "scene", "images_sha256", "method", "metrics", "timings"} <= set(manifest)
     assert manifest["metrics"]["lpips_net"] == "alex"

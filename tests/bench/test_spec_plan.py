@@ -27,7 +27,7 @@ def test_resolution_on_a_scene_with_truth() -> None:
     assert bm1[0].train == ("orbit_inward_low", "orbit_inward_mid", "traversal_forward_low")
     assert bm1[0].eval == ("orbit_outward_low",)
     assert [r.condition.label for r in resolved.runs if r.benchmark == "BM2"] == [
-        "OO-optimized", "OM-optimized", "MO-optimized", "MM-optimized", "TT-optimized",
+        "OO-optimized", "OM-optimized", "MO-optimized", "MM-optimized", "TT-true",
     ]  # fmt: skip
     assert any("traversal_left_low" in note for note in resolved.notes)  # absent trajectories are said
 
@@ -40,9 +40,21 @@ def test_conditions_needing_absent_sources_are_dropped_and_said() -> None:
             frame.poses.pop(PoseSource.TRUE)
     resolved = resolve(preset_spec(), scene, Path("unused"))
     labels = {(r.benchmark, r.condition.label) for r in resolved.runs}
-    assert ("BM2", "TT-optimized") not in labels and ("BM3", "OO-true") not in labels
-    assert any("TT-optimized dropped: the scene has no true poses" in n for n in resolved.notes)
+    assert ("BM2", "TT-true") not in labels and ("BM3", "OO-true") not in labels
+    assert any("TT-true dropped: the scene has no true poses" in n for n in resolved.notes)
     assert any("OO-true dropped: the scene has no true intrinsics" in n for n in resolved.notes)
+
+
+def test_the_oracle_runs_on_synthetic_scenes_only_and_is_dropped_elsewhere_with_a_note() -> None:
+    scene = example_scene(frames_per_trajectory=8)
+    synthetic = resolve(preset_spec(), scene, Path("unused"), ["builtin", "oracle"])
+    assert {r.method for r in synthetic.runs} == {"builtin", "oracle"}
+    for trajectory in scene.trajectories:
+        for frame in trajectory.frames:
+            frame.poses.pop(PoseSource.TRUE)
+    real = resolve(preset_spec(), scene, Path("unused"), ["builtin", "oracle"])
+    assert {r.method for r in real.runs} == {"builtin"}
+    assert "method oracle dropped on scene 'example': it needs a synthetic scene's ground truth" in real.notes
 
 
 def test_spec_naming_no_present_trajectory_is_an_error(tmp_path: Path) -> None:

@@ -113,7 +113,7 @@ def test_a_scene_changed_since_the_export_is_refused(scene_dir: Path, tmp_path: 
     scene = load_scene(folder)
     (folder / "scene.json").unlink()
     save_scene(scene.model_copy(update={"name": "renamed"}), folder)
-    with pytest.raises(ValueError, match="changed since .* was exported from it"):
+    with pytest.raises(ValueError, match=r"changed since .* was exported from it"):
         OracleMethod().train(export, tmp_path / "work", seed=0)
     with pytest.raises(FileNotFoundError, match="train the oracle first"):
         OracleMethod().render(export, tmp_path / "work", read_eval_cameras(export), tmp_path / "renders")

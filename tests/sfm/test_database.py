@@ -74,5 +74,5 @@ def test_an_image_colmap_cannot_read_is_named(tmp_path: Path) -> None:
 def test_an_image_of_an_unknown_camera_is_refused(tmp_path: Path) -> None:
     cameras, images = _inputs(tmp_path / "images")
     images.append(SfmImage("c/0.png", "c_trajectory", None))
-    with pytest.raises(ValueError, match="image c/0.png: unknown camera 'c_trajectory'"):
+    with pytest.raises(ValueError, match=r"image c/0\.png: unknown camera 'c_trajectory'"):
         build_database(tmp_path / "database.db", tmp_path / "images", cameras, images)

@@ -136,39 +136,46 @@ def heatmap_figure(scene_dir: Path, path: Path) -> bool:
 
 
 def qualitative_grid(run_root: Path, rows: pd.DataFrame, benchmark: str, column: str, path: Path) -> bool:
-    """Ground truth beside each condition's render of one frame every condition evaluated."""
+    """Ground truth beside each condition's render of one frame every condition evaluated: a row per method,
+    for the first scene (by name) and its lowest seed."""
     part = rows[rows.benchmark == benchmark]
     if part.empty:
         return False
-    per_frame = part.groupby("frame_id")[column].nunique()
-    common = per_frame[per_frame == part[column].nunique()].index
+    scene = sorted(part.scene.unique())[0]
+    part = part[(part.scene == scene) & (part.seed == part[part.scene == scene].seed.min())]
+    per_frame = part.groupby("frame_id")[[column, "method"]].nunique()
+    everywhere = (per_frame[column] == part[column].nunique()) & (per_frame["method"] == part.method.nunique())
+    common = per_frame[everywhere].index
     if common.empty:
         return False
     frame_id = sorted(common)[len(common) // 2]
-    runs = {}
+    runs: dict[tuple[str, str], Path] = {}
     for run in finished_runs(run_root):
-        manifest = json.loads((run / MANIFEST_FILE).read_text())
-        if manifest["run"]["benchmark"] == benchmark:
-            key = manifest["run"]["condition"] if column == "condition" else manifest["run"]["intrinsics"]
-            runs[key] = run
-    labels = sorted(runs)
-    first = runs[labels[0]]
+        record = json.loads((run / MANIFEST_FILE).read_text())["run"]
+        if record["benchmark"] == benchmark and record["scene"] == scene and record["seed"] == part.seed.iloc[0]:
+            runs[(record["method"], record["condition"] if column == "condition" else record["intrinsics"])] = run
+    methods, labels = sorted({m for m, _ in runs}), sorted({c for _, c in runs})
+    first = runs[(methods[0], labels[0])]
     cameras = json.loads((first / "export" / "eval_cameras.json").read_text())["cameras"]
-    truth = next(c for c in cameras if c["id"] == frame_id)
-    panels = [("ground truth", Image.open(first / "export" / truth["image"]).convert("RGB"))]
-    for label in labels:
-        render = runs[label] / "renders" / f"{frame_id}{RENDER_SUFFIX}"
-        panels.append((label, Image.open(render).convert("RGB")))
-    fig, axes = plt.subplots(1, len(panels), figsize=(3.6 * len(panels), 2.6), squeeze=False)
-    for ax, (label, image) in zip(axes[0], panels, strict=True):
-        ax.imshow(image)
-        ax.set_title(label, fontsize=9)
-        ax.axis("off")
-    fig.suptitle(f"{benchmark}: {frame_id}", fontsize=10)
+    truth_image = next(c for c in cameras if c["id"] == frame_id)["image"]
+    truth = Image.open(first / "export" / truth_image).convert("RGB")
+    fig, axes = plt.subplots(
+        len(methods), len(labels) + 1, figsize=(3.6 * (len(labels) + 1), 2.6 * len(methods)), squeeze=False
+    )
+    for row, method in zip(axes, methods, strict=True):
+        row[0].imshow(truth)
+        row[0].set_title("ground truth", fontsize=9)
+        for ax, label in zip(row[1:], labels, strict=True):
+            rendered = runs.get((method, label))
+            if rendered is not None:
+                ax.imshow(Image.open(rendered / "renders" / f"{frame_id}{RENDER_SUFFIX}").convert("RGB"))
+            ax.set_title(f"{method}: {label}", fontsize=9)
+        for ax in row:
+            ax.axis("off")
+    fig.suptitle(f"{benchmark} on {scene}: {frame_id}", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-    return True
     return True
 
 

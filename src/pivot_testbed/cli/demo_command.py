@@ -2,8 +2,10 @@
 
 A synthetic scene is captured (`pivot synth --preset demo`), processed (`pivot process`, with its
 ground truth attached afterwards for the TT and true-intrinsics conditions), run through BM1-BM3 with
-the built-in method (`pivot bench run all --max-unseen-frames 12 --jobs 2`), and reported (`pivot bench
-report`). Every step resumes: a second run reuses what the first one finished.
+the built-in method and, beside it, the oracle (the true world through the same cameras: what each
+condition costs a perfect reconstruction) (`pivot bench run all --method builtin --method oracle
+--max-unseen-frames 12 --jobs 2`), and reported (`pivot bench report`). Every step resumes: a second run
+reuses what the first one finished.
 """
 
 from __future__ import annotations
@@ -22,6 +24,9 @@ DEMO_FEATURES = 1500
 """SIFT features per 640-pixel demo image (4K drone photos keep the default 8192)."""
 DEMO_GLOBAL_BA_RATIO = 1.7
 """Global bundle adjustment after the model grew 1.7x (the default 1.4): the demo's images are small."""
+DEMO_METHODS = ["builtin", "oracle"]
+"""The oracle costs the demo about a minute (ray-tracing 138 frames) and shows the size of each condition's
+effect apart from the reconstruction's own errors."""
 DEMO_UNSEEN_FRAMES = 12
 """BM1 renders 12 frames of each unseen trajectory, not all (60 of the demo's 124): the demo's time budget."""
 
@@ -46,9 +51,9 @@ def demo(
     process_command.process(
         capture, scene, attach_ground_truth=True, max_num_features=DEMO_FEATURES, global_ba_ratio=DEMO_GLOBAL_BA_RATIO
     )
-    console.rule("3/4 pivot bench run all --method builtin")
+    console.rule(f"3/4 pivot bench run all {' '.join(f'--method {m}' for m in DEMO_METHODS)}")
     bench_command.run(
-        "all", scene=[scene], out=runs, method=["builtin"], jobs=jobs, max_unseen_frames=max_unseen_frames
+        "all", scene=[scene], out=runs, method=DEMO_METHODS, jobs=jobs, max_unseen_frames=max_unseen_frames
     )
     console.rule("4/4 pivot bench report")
     bench_command.report(runs)

@@ -3,7 +3,8 @@ methods, a user's plugin) add theirs with `register_method` without this module 
 
 A factory registered with `takes_benchmark=True` also gets the benchmark family a run belongs to
 (`benchmark="BM1"`), for methods whose defaults differ per family (nerfstudio's iterations in PIVOT v1);
-the others are built the same way for every family.
+the others are built the same way for every family. One registered with `needs_ground_truth=True` (the
+oracle) runs on synthetic scenes only; the benchmark plan drops it on the others and says so.
 """
 
 from __future__ import annotations
@@ -21,9 +22,16 @@ MethodFactory = Callable[..., Method]
 
 _FACTORIES: dict[str, MethodFactory] = {}
 _TAKES_BENCHMARK: set[str] = set()
+_NEEDS_GROUND_TRUTH: set[str] = set()
 
 
-def register_method(name: str, factory: MethodFactory, replace: bool = False, takes_benchmark: bool = False) -> None:
+def register_method(
+    name: str,
+    factory: MethodFactory,
+    replace: bool = False,
+    takes_benchmark: bool = False,
+    needs_ground_truth: bool = False,
+) -> None:
     """Make `method_by_name(name, **options)` call `factory(**options)` (plus `benchmark=` if `takes_benchmark`).
 
     Registering a taken name is an error unless `replace` (so two plugins cannot silently shadow each other).
@@ -34,8 +42,16 @@ def register_method(name: str, factory: MethodFactory, replace: bool = False, ta
         raise ValueError(f"method {name!r} is already registered (pass replace=True to override it)")
     _FACTORIES[name] = factory
     _TAKES_BENCHMARK.discard(name)
+    _NEEDS_GROUND_TRUTH.discard(name)
     if takes_benchmark:
         _TAKES_BENCHMARK.add(name)
+    if needs_ground_truth:
+        _NEEDS_GROUND_TRUTH.add(name)
+
+
+def needs_ground_truth(name: str) -> bool:
+    """Whether the method registered as `name` runs on synthetic scenes only (it reads their ground truth)."""
+    return name in _NEEDS_GROUND_TRUTH
 
 
 def method_names() -> list[str]:
@@ -59,6 +75,6 @@ def method_by_name(name: str, benchmark: str | None = None, **options: Any) -> M
 
 
 register_method(BuiltinMethod.name, BuiltinMethod.from_options)
-register_method(OracleMethod.name, OracleMethod.from_options)
+register_method(OracleMethod.name, OracleMethod.from_options, needs_ground_truth=True)
 for _name, _factory in NERFSTUDIO_FACTORIES.items():
     register_method(_name, _factory, takes_benchmark=True)
