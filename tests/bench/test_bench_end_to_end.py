@@ -4,7 +4,6 @@ reports."""
 from __future__ import annotations
 
 import json
-import os
 import shutil
 from pathlib import Path
 
@@ -19,8 +18,8 @@ from pivot_testbed.bench.results import DONE_FILE, collect
 from pivot_testbed.bench.runner import claim_run_root, run_all
 from pivot_testbed.bench.spec import parse_spec
 from pivot_testbed.cli.main import app
-from pivot_testbed.scene.enums import IntrinsicsSource
-from pivot_testbed.scene.io import load_scene, save_scene
+from pivot_testbed.scene.io import load_scene
+from tests.miscalibrated import miscalibrated_copy
 
 SPEC = """
 name = "small"
@@ -54,18 +53,7 @@ MISCALIBRATION = 1.03
 @pytest.fixture(scope="module")
 def scene_dir(tiny_scene: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The tiny scene (its images linked, not copied) with a deliberately poor physical calibration."""
-    folder = tmp_path_factory.mktemp("miscalibrated") / "tiny"
-    shutil.copytree(tiny_scene, folder, copy_function=os.link)
-    scene = load_scene(folder)
-    for trajectory in scene.trajectories:
-        calibrated = trajectory.intrinsics[IntrinsicsSource.CALIBRATED]
-        params = list(calibrated.params)
-        params[0] *= MISCALIBRATION
-        params[1] *= MISCALIBRATION
-        trajectory.intrinsics[IntrinsicsSource.CALIBRATED] = calibrated.model_copy(update={"params": params})
-    (folder / "scene.json").unlink()  # a hard link to the session scene: replace, never write through it
-    save_scene(scene, folder)
-    return folder
+    return miscalibrated_copy(tiny_scene, tmp_path_factory.mktemp("miscalibrated") / "tiny", MISCALIBRATION)
 
 
 @pytest.fixture(scope="module")

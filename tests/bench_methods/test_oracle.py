@@ -15,8 +15,8 @@ from pivot_testbed.bench.methods import method_by_name, read_eval_cameras
 from pivot_testbed.bench.methods.oracle import PLACEMENT_FILE, OracleMethod
 from pivot_testbed.export import ExportCondition, ExportFormat, ExportOptions, Holdout, Roles, export_scene
 from pivot_testbed.metrics.psnr import psnr
-from pivot_testbed.scene.enums import IntrinsicsSource
 from pivot_testbed.scene.io import load_scene, save_scene
+from tests.miscalibrated import miscalibrated_copy
 
 MISCALIBRATION = 1.03
 """Calibrated focal lengths 3% off, as in the end-to-end benchmark test."""
@@ -25,16 +25,7 @@ MISCALIBRATION = 1.03
 @pytest.fixture(scope="module")
 def scene_dir(tiny_scene: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The tiny scene (images linked) with its calibrated focal lengths `MISCALIBRATION` off."""
-    folder = tmp_path_factory.mktemp("oracle-scene") / "tiny"
-    shutil.copytree(tiny_scene, folder, copy_function=os.link)
-    scene = load_scene(folder)
-    for trajectory in scene.trajectories:
-        calibrated = trajectory.intrinsics[IntrinsicsSource.CALIBRATED]
-        params = [p * MISCALIBRATION if i < 2 else p for i, p in enumerate(calibrated.params)]
-        trajectory.intrinsics[IntrinsicsSource.CALIBRATED] = calibrated.model_copy(update={"params": params})
-    (folder / "scene.json").unlink()  # a hard link to the session scene: replace, never write through it
-    save_scene(scene, folder)
-    return folder
+    return miscalibrated_copy(tiny_scene, tmp_path_factory.mktemp("oracle-scene") / "tiny", MISCALIBRATION)
 
 
 def _export(scene_dir: Path, out: Path, poses: str, intrinsics: str) -> Path:
