@@ -57,6 +57,7 @@ def build_database(
     images: Sequence[SfmImage],
     max_image_size: int = 1600,
     max_num_features: int = 8192,
+    num_threads: int = -1,
 ) -> dict[str, int]:
     """Create the database: cameras, SIFT features per camera, and Cartesian position priors.
 
@@ -66,7 +67,8 @@ def build_database(
     numbers the images it creates in the order its threads finish them, which changed the image ids, and
     with them the mapper's choices, from run to run. Images it finds in the database keep their ids, so
     extraction runs on every core and the same capture still processes to the same database (the demo:
-    features, ids and frames equal to a one-thread extraction; 49 s against 70 s on two cores).
+    features, ids and frames equal to a one-thread extraction; 40 s against 73 s on two cores:
+    `benchmarks/process_extraction.py`). `num_threads` is COLMAP's (-1: every core).
     """
     quiet_colmap()
     database_path.parent.mkdir(parents=True, exist_ok=True)
@@ -77,6 +79,7 @@ def build_database(
             raise ValueError(f"image {image.name}: unknown camera {image.camera_key!r}")
     camera_ids = _register_images(database_path, cameras, images)
     extraction = pycolmap.FeatureExtractionOptions()
+    extraction.num_threads = num_threads
     extraction.max_image_size = max_image_size
     extraction.sift.max_num_features = max_num_features
     for camera in cameras:
