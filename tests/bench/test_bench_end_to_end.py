@@ -114,8 +114,9 @@ def test_calibrated_intrinsics_cost_psnr(finished: Path) -> None:
 
 @pytest.mark.slow
 def test_the_oracle_bounds_the_builtin_method_and_shows_what_each_condition_costs(finished: Path) -> None:
-    """A perfect reconstruction scores higher than the built-in one everywhere, and loses far more to a
-    3% focal error (pixels several off) than the built-in method, whose blur hides part of it."""
+    """The true world scores above the built-in reconstruction in every benchmark, and loses far more to a
+    3% focal error (pixels several off): the oracle cannot adapt to wrong cameras, the built-in method
+    triangulates its points under them."""
     rows = collect(finished)
     for benchmark in ("BM1", "BM2", "BM3"):
         assert _mean_psnr(rows, method="oracle", benchmark=benchmark) > _mean_psnr(

@@ -3,7 +3,7 @@
 A synthetic scene is captured (`pivot synth --preset demo`), processed (`pivot process`, with its
 ground truth attached afterwards for the TT and true-intrinsics conditions), run through BM1-BM3 with
 the built-in method and, beside it, the oracle (the true world through the same cameras: what each
-condition costs a perfect reconstruction) (`pivot bench run all --method builtin --method oracle
+condition's camera errors cost when nothing adapts to them) (`pivot bench run all --method builtin --method oracle
 --max-unseen-frames 12 --jobs 2`), and reported (`pivot bench report`). Every step resumes: a second run
 reuses what the first one finished.
 """
@@ -25,8 +25,8 @@ DEMO_FEATURES = 1500
 DEMO_GLOBAL_BA_RATIO = 1.7
 """Global bundle adjustment after the model grew 1.7x (the default 1.4): the demo's images are small."""
 DEMO_METHODS = ["builtin", "oracle"]
-"""The oracle costs the demo about a minute (ray-tracing 138 frames) and shows the size of each condition's
-effect apart from the reconstruction's own errors."""
+"""The oracle costs the demo about a minute and a half of CPU (ray-tracing 138 frames) and shows the size of
+each condition's effect apart from the reconstruction's own errors."""
 DEMO_UNSEEN_FRAMES = 12
 """BM1 renders 12 frames of each unseen trajectory, not all (60 of the demo's 124): the demo's time budget."""
 

@@ -2,11 +2,13 @@
 
 Why: a method's score mixes two costs, what the condition does to the cameras (wrong poses, wrong
 intrinsics) and what the reconstruction cannot do (holes, blur, surfaces nothing saw). On a synthetic
-scene the world is known, so the second can be taken away: the oracle stands for a perfect
-reconstruction of the true world, placed where the condition's training cameras put it, and ray-traces
-it (`synth.render`) through every evaluation camera at the condition's pose and intrinsics. Its score is
-what the condition alone costs, a ceiling for every method; under TT poses and true intrinsics it is the
-difference between a noise-free render and the captured pixels (the capture's own noise and compression).
+scene the world is known, so the second can be taken away: the oracle stands for the true world, placed
+where the condition's training cameras put it, and ray-traces it (`synth.render`) through every
+evaluation camera at the condition's pose and intrinsics. Its delta between two conditions is what their
+camera errors cost when nothing adapts to them (a trained method fits its world to its training cameras
+and absorbs part of them near the training views; how much is what BM2 / BM3 measure). Under TT poses and
+true intrinsics it is the ceiling: what separates a noise-free render from the captured pixels (the
+capture's own noise and compression).
 
 Placement: a reconstruction trained on the condition's poses lives in their frame. `train` fits the
 similarity of the training cameras' centres in the export onto their true centres (Umeyama, with scale),
