@@ -157,6 +157,7 @@ def test_report_tables_and_figures(finished: Path) -> None:
     text = report.read_text()
     for heading in ("BM1: seen vs unseen", "BM2: pose sources", "BM3: intrinsics", "Per trajectory"):
         assert heading in text
+    assert "The `oracle` rows are not a reconstruction" in text
     out = finished / "report"
     for name in ("bm1_seen_unseen", "bm2_poses", "bm3_intrinsics", "per_trajectory"):
         assert (out / f"{name}.csv").is_file() and (out / f"{name}.tex").is_file() and (out / f"{name}.md").is_file()

@@ -20,6 +20,7 @@ import pandas as pd
 from PIL import Image
 
 from pivot_testbed.bench.evaluate import RENDER_SUFFIX
+from pivot_testbed.bench.methods.oracle import OracleMethod
 from pivot_testbed.bench.results import MANIFEST_FILE, collect, finished_runs, write_table
 from pivot_testbed.distance.scene_matrix import scene_distances
 from pivot_testbed.fsutil import atomic_write_text
@@ -179,6 +180,13 @@ def qualitative_grid(run_root: Path, rows: pd.DataFrame, benchmark: str, column:
     return True
 
 
+ORACLE_NOTE = (
+    f"The `{OracleMethod.name}` rows are not a reconstruction: the synthetic scene's true world, ray-traced through "
+    "each condition's evaluation cameras. Their deltas are what the condition's camera errors cost when "
+    "nothing adapts to them; a trained method absorbs part of that near its training views."
+)
+
+
 def write_report(run_root: Path) -> Path:
     """Collect the finished runs and write tables, figures and report.md under `run_root/report/`."""
     rows = collect(run_root)
@@ -186,6 +194,8 @@ def write_report(run_root: Path) -> Path:
     out = run_root / "report"
     out.mkdir(exist_ok=True)
     sections = ["# PIVOT benchmark report", "", f"{len(rows)} evaluated frames from `{run_root}`.", ""]
+    if (rows.method == OracleMethod.name).any():
+        sections += [ORACLE_NOTE, ""]
     tables = {
         "bm1_seen_unseen": ("BM1: seen vs unseen trajectories", bm1_table(rows)),
         "bm2_poses": ("BM2: pose sources (delta PSNR vs OO)", bm2_table(rows)),
