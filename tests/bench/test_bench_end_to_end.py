@@ -161,7 +161,9 @@ def test_report_tables_and_figures(finished: Path) -> None:
     out = finished / "report"
     for name in ("bm1_seen_unseen", "bm2_poses", "bm3_intrinsics", "per_trajectory"):
         assert (out / f"{name}.csv").is_file() and (out / f"{name}.tex").is_file() and (out / f"{name}.md").is_file()
-    bm2 = pd.read_csv(out / "bm2_poses.csv").set_index(["method", "condition"])
+    bm2 = pd.read_csv(out / "bm2_poses.csv")
+    assert list(bm2[bm2.method == "builtin"].condition) == ["OO", "MM", "TT"]  # the paper's order, not by name
+    bm2 = bm2.set_index(["method", "condition"])
     assert bm2.loc[("builtin", "OO"), "delta_psnr"] == 0.0 and bm2.loc[("oracle", "OO"), "delta_psnr"] == 0.0
     for figure in ("bm1_chamfer_vs_lpips.png", "bm2_qualitative.png", "bm3_qualitative.png"):
         with Image.open(out / figure) as image:

@@ -49,14 +49,28 @@ def _means(rows: pd.DataFrame, by: list[str]) -> pd.DataFrame:
     return table
 
 
+ROLE_ORDER = ("seen", "unseen")
+POSE_ORDER = ("OO", "OM", "MO", "MM", "TT")
+INTRINSICS_ORDER = ("optimized", "calibrated", "true")
+"""The paper's row order within each scene and method (values not listed follow, by name)."""
+
+
+def _in_order(table: pd.DataFrame, column: str, order: tuple[str, ...]) -> pd.DataFrame:
+    rank = table[column].map({value: i for i, value in enumerate(order)}).fillna(len(order))
+    ordered = table.assign(_rank=rank).sort_values(["scene", "method", "_rank", column], kind="stable")
+    return ordered.drop(columns="_rank").reset_index(drop=True)
+
+
 def bm1_table(rows: pd.DataFrame) -> pd.DataFrame:
     """Seen vs unseen averages per scene and method (BM1)."""
-    return _means(rows[rows.benchmark == "BM1"], ["scene", "method", "role"])
+    return _in_order(_means(rows[rows.benchmark == "BM1"], ["scene", "method", "role"]), "role", ROLE_ORDER)
 
 
-def _delta_table(rows: pd.DataFrame, benchmark: str, column: str, reference: str) -> pd.DataFrame:
+def _delta_table(
+    rows: pd.DataFrame, benchmark: str, column: str, order: tuple[str, ...], reference: str
+) -> pd.DataFrame:
     part = rows[rows.benchmark == benchmark]
-    table = _means(part, ["scene", "method", column])
+    table = _in_order(_means(part, ["scene", "method", column]), column, order)
     base = table[table[column] == reference].set_index(["scene", "method"])["psnr"]
     keys = pd.MultiIndex.from_frame(table[["scene", "method"]])
     table["delta_psnr"] = table["psnr"].to_numpy() - base.reindex(keys).to_numpy()
@@ -65,12 +79,12 @@ def _delta_table(rows: pd.DataFrame, benchmark: str, column: str, reference: str
 
 def bm2_table(rows: pd.DataFrame) -> pd.DataFrame:
     """Per pose condition, with delta PSNR against OO (BM2)."""
-    return _delta_table(rows, "BM2", "condition", "OO")
+    return _delta_table(rows, "BM2", "condition", POSE_ORDER, "OO")
 
 
 def bm3_table(rows: pd.DataFrame) -> pd.DataFrame:
     """Per intrinsics source, with delta PSNR against optimized (BM3)."""
-    return _delta_table(rows, "BM3", "intrinsics", "optimized")
+    return _delta_table(rows, "BM3", "intrinsics", INTRINSICS_ORDER, "optimized")
 
 
 def per_trajectory_table(rows: pd.DataFrame) -> pd.DataFrame:
@@ -155,7 +169,9 @@ def qualitative_grid(run_root: Path, rows: pd.DataFrame, benchmark: str, column:
         record = json.loads((run / MANIFEST_FILE).read_text())["run"]
         if record["benchmark"] == benchmark and record["scene"] == scene and record["seed"] == part.seed.iloc[0]:
             runs[(record["method"], record["condition"] if column == "condition" else record["intrinsics"])] = run
-    methods, labels = sorted({m for m, _ in runs}), sorted({c for _, c in runs})
+    order = {value: i for i, value in enumerate(POSE_ORDER if column == "condition" else INTRINSICS_ORDER)}
+    methods = sorted({m for m, _ in runs})
+    labels = sorted({c for _, c in runs}, key=lambda label: (order.get(label, len(order)), label))
     first = runs[(methods[0], labels[0])]
     cameras = json.loads((first / "export" / "eval_cameras.json").read_text())["cameras"]
     truth_image = next(c for c in cameras if c["id"] == frame_id)["image"]
