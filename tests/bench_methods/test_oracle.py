@@ -108,3 +108,6 @@ def test_a_scene_changed_since_the_export_is_refused(scene_dir: Path, tmp_path: 
         OracleMethod().train(export, tmp_path / "work", seed=0)
     with pytest.raises(FileNotFoundError, match="train the oracle first"):
         OracleMethod().render(export, tmp_path / "work", read_eval_cameras(export), tmp_path / "renders")
+    (folder / "scene.json").unlink()
+    with pytest.raises(FileNotFoundError, match=r"scene\.json: the scene .*manifest\.json names is not there"):
+        OracleMethod().train(export, tmp_path / "work", seed=0)

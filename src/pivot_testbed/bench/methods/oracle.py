@@ -113,6 +113,8 @@ def _exported_scene(export_dir: Path, manifest: dict[str, Any]) -> Scene:
     """The scene the export was made from, refused when its scene.json changed since."""
     reference = manifest.get("scene") or {}
     file = scene_file(Path(str(reference.get("path", ""))))
+    if not file.is_file():
+        raise FileNotFoundError(f"{file}: the scene {export_dir / MANIFEST} names is not there")
     digest = hashlib.sha256(file.read_bytes()).hexdigest()
     if digest != reference.get("scene_json_sha256"):
         raise ValueError(f"{file}: changed since {export_dir} was exported from it (SHA-256 differs); export again")
@@ -152,9 +154,10 @@ def _training_frame_ids(export_dir: Path, manifest: dict[str, Any]) -> dict[str,
     return ids
 
 
-def _place(export_dir: Path, scene: Scene, truth: GroundTruth) -> tuple[Placement, NDArray[np.float64]]:
+def _place(
+    export_dir: Path, manifest: dict[str, Any], scene: Scene, truth: GroundTruth
+) -> tuple[Placement, NDArray[np.float64]]:
     """The placement, and each training camera's distance (m) from its true centre once placed."""
-    manifest = _manifest(export_dir)
     ids = _training_frame_ids(export_dir, manifest)
     model = read_model(export_dir)
     true_world_from_cam = true_poses_in_scene(scene, truth)
@@ -204,9 +207,10 @@ class OracleMethod:
         """Place the true world where the export's training cameras put it (`oracle.json` in `work_dir`)."""
         export_dir, work_dir = Path(export_dir), Path(work_dir)
         start = time.perf_counter()
-        scene = _exported_scene(export_dir, _manifest(export_dir))
+        manifest = _manifest(export_dir)
+        scene = _exported_scene(export_dir, manifest)
         truth_path = _ground_truth_path(scene, self.ground_truth)
-        placement, residual_m = _place(export_dir, scene, read_ground_truth(truth_path))
+        placement, residual_m = _place(export_dir, manifest, scene, read_ground_truth(truth_path))
         document = {
             "seed": seed,
             "ground_truth": str(truth_path),
