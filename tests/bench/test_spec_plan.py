@@ -5,11 +5,14 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from typer.testing import CliRunner
 
 from pivot_testbed.bench.plan import resolve
 from pivot_testbed.bench.spec import load_spec, parse_method_option, parse_spec, preset_spec
+from pivot_testbed.cli.main import app
 from pivot_testbed.scene.enums import IntrinsicsSource, PoseSource
 from pivot_testbed.scene.example import example_scene
+from pivot_testbed.scene.io import save_scene
 
 
 def test_presets_follow_pivot_v1() -> None:
@@ -55,6 +58,20 @@ def test_the_oracle_runs_on_synthetic_scenes_only_and_is_dropped_elsewhere_with_
     real = resolve(preset_spec(), scene, Path("unused"), ["builtin", "oracle"])
     assert {r.method for r in real.runs} == {"builtin"}
     assert "method oracle dropped on scene 'example': it needs a synthetic scene's ground truth" in real.notes
+
+
+def test_a_command_left_with_nothing_to_run_says_so_and_writes_nothing(tmp_path: Path) -> None:
+    scene = example_scene(frames_per_trajectory=4)
+    for trajectory in scene.trajectories:
+        for frame in trajectory.frames:
+            frame.poses.pop(PoseSource.TRUE)
+    save_scene(scene, tmp_path / "scene")
+    out = tmp_path / "runs"
+    command = ["bench", "run", "BM2", "--scene", str(tmp_path / "scene"), "--method", "oracle", "--out", str(out)]
+    result = CliRunner().invoke(app, command)
+    assert result.exit_code == 2, result.output
+    assert "method oracle dropped" in result.output and "nothing to run" in result.output
+    assert not out.exists()
 
 
 def test_spec_naming_no_present_trajectory_is_an_error(tmp_path: Path) -> None:

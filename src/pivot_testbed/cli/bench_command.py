@@ -79,6 +79,8 @@ def run(
         for note in resolved.notes:
             console.print(f"[yellow]note:[/] {escape(note)}", highlight=False)
         plans.extend(resolved.runs)
+    if not plans:
+        raise ValueError("nothing to run: the notes above say what was dropped from the spec on each scene")
     for plan in {(p.method, p.benchmark): p for p in plans}.values():  # bad options fail here, not mid-run
         method_by_name(plan.method, benchmark=plan.benchmark, **plan.method_options)
     claim_run_root(out, chosen)
