@@ -185,6 +185,20 @@ def test_cached_features_matched_with_other_intrinsics_equal_a_fresh_run(
     )
 
 
+def test_another_seed_reuses_sequential_spatial_matches(
+    clean_run: TrainedRun, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """BM1's case with two seeds: a copied matches database already holds the position priors spatial matching
+    wrote; verifying it again must not write them twice (COLMAP refused that)."""
+    monkeypatch.setenv("PIVOT_CACHE_DIR", str(tmp_path / "shared"))
+    method = BuiltinMethod(BuiltinSettings(sparse=SparseOptions(exhaustive_max_images=2), dense=None, environment=None))
+    method.train(clean_run.export, tmp_path / "seed-0", seed=0)
+    method.train(clean_run.export, tmp_path / "seed-1", seed=1)
+    assert _sparse_summary(tmp_path / "seed-0")["matching"] == "sequential+spatial"
+    assert _sparse_summary(tmp_path / "seed-1")["cache"] == "matches"
+    assert len(load_cloud(tmp_path / "seed-1")) > 0.9 * len(load_cloud(tmp_path / "seed-0"))
+
+
 def test_other_images_reuse_the_stored_features_of_those_they_share(
     clean_run: TrainedRun, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

@@ -124,9 +124,11 @@ def _prepare_database(path: Path, model: pycolmap.Reconstruction) -> None:
 
 
 def _write_position_priors(path: Path, model: pycolmap.Reconstruction) -> float:
-    """Each image's fixed camera centre as a Cartesian position prior; returns the centres' extent."""
+    """Each image's fixed camera centre as a Cartesian position prior, replacing any a cached database already
+    holds (COLMAP refuses a second prior for an image); returns the centres' extent."""
     database = pycolmap.Database.open(str(path))
     try:
+        database.clear_pose_priors()
         centres = []
         for image in model.images.values():
             cam_from_world = np.eye(4)
