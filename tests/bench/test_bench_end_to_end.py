@@ -165,6 +165,8 @@ def test_report_tables_and_figures(finished: Path) -> None:
     assert list(bm2[bm2.method == "builtin"].condition) == ["OO", "MM", "TT"]  # the paper's order, not by name
     bm2 = bm2.set_index(["method", "condition"])
     assert bm2.loc[("builtin", "OO"), "delta_psnr"] == 0.0 and bm2.loc[("oracle", "OO"), "delta_psnr"] == 0.0
+    assert bm2.loc[("builtin", "MM"), "delta_psnr_ci95"] > 0.0  # the same held-out frames, paired
+    assert "`delta_psnr_ci95`" in text
     for figure in ("bm1_chamfer_vs_lpips.png", "bm2_qualitative.png", "bm3_qualitative.png"):
         with Image.open(out / figure) as image:
             assert image.size[0] > 200

@@ -2,6 +2,10 @@
 
 Tables: BM1 seen / unseen averages per scene and method; BM2 per pose condition with delta PSNR
 against OO; BM3 per intrinsics with delta PSNR against optimized; and each per trajectory.
+Each delta comes with `delta_psnr_ci95`, the half-width of its 95% confidence interval over the frames:
+Student's t on the per-frame differences against the reference, frames paired by seed, trajectory
+and frame id (BM2 and BM3 score the same held-out frames under every condition). It says whether a delta
+is larger than the frame-to-frame scatter: with BM2's and BM3's few held-out frames it often is not.
 Figures: the Chamfer-vs-LPIPS scatter per scene and method, the trajectory distance heatmap of each
 scene, and qualitative grids (ground truth beside each condition's render of the same frame).
 """
@@ -18,6 +22,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 from PIL import Image
+from scipy import stats
 
 from pivot_testbed.bench.evaluate import RENDER_SUFFIX
 from pivot_testbed.bench.methods.oracle import OracleMethod
@@ -74,7 +79,30 @@ def _delta_table(
     base = table[table[column] == reference].set_index(["scene", "method"])["psnr"]
     keys = pd.MultiIndex.from_frame(table[["scene", "method"]])
     table["delta_psnr"] = table["psnr"].to_numpy() - base.reindex(keys).to_numpy()
+    table["delta_psnr_ci95"] = [
+        _paired_ci95(part, column, reference, *key)
+        for key in table[["scene", "method", column]].itertuples(index=False)
+    ]
     return table
+
+
+PAIRED_BY = ["seed", "trajectory", "frame_id"]
+
+
+def _paired_ci95(part: pd.DataFrame, column: str, reference: str, scene: str, method: str, value: str) -> float:
+    """Half-width of the 95% interval of the mean PSNR difference of `value` against `reference` over the frames
+    both scored (NaN with fewer than two such frames)."""
+    mine = part[(part.scene == scene) & (part.method == method)]
+
+    def psnr_of(chosen: str) -> pd.Series:
+        return mine[mine[column] == chosen].groupby(PAIRED_BY)["psnr"].mean()
+
+    differences = (psnr_of(value) - psnr_of(reference)).dropna()
+    differences = differences[np.isfinite(differences)]
+    if len(differences) < 2:
+        return float("nan")
+    spread = float(differences.std(ddof=1)) / np.sqrt(len(differences))
+    return float(stats.t.ppf(0.975, len(differences) - 1) * spread)
 
 
 def bm2_table(rows: pd.DataFrame) -> pd.DataFrame:
@@ -203,6 +231,13 @@ ORACLE_NOTE = (
 )
 
 
+DELTA_NOTE = (
+    "`delta_psnr_ci95`: half-width of the delta's 95% confidence interval, Student's t over the per-frame "
+    "differences against the reference (frames paired by seed, trajectory and frame id); a delta inside it "
+    "is within the frames' scatter."
+)
+
+
 def write_report(run_root: Path) -> Path:
     """Collect the finished runs and write tables, figures and report.md under `run_root/report/`."""
     rows = collect(run_root)
@@ -212,6 +247,8 @@ def write_report(run_root: Path) -> Path:
     sections = ["# PIVOT benchmark report", "", f"{len(rows)} evaluated frames from `{run_root}`.", ""]
     if (rows.method == OracleMethod.name).any():
         sections += [ORACLE_NOTE, ""]
+    if rows.benchmark.isin(["BM2", "BM3"]).any():
+        sections += [DELTA_NOTE, ""]
     tables = {
         "bm1_seen_unseen": ("BM1: seen vs unseen trajectories", bm1_table(rows)),
         "bm2_poses": ("BM2: pose sources (delta PSNR vs OO)", bm2_table(rows)),
