@@ -80,6 +80,45 @@ def test_spec_naming_no_present_trajectory_is_an_error(tmp_path: Path) -> None:
         resolve(spec, example_scene(frames_per_trajectory=4), tmp_path)
 
 
+NAMED = """
+name = "named"{policy}
+[benchmarks.B]
+train = ["orbit_inward_low", "orbit_inward_hgh"]
+eval = ["orbit_outward_low", "nowhere_*"]
+conditions = [{{ poses = "OO" }}]
+"""
+
+
+def test_a_spec_naming_an_absent_trajectory_is_an_error_naming_it_and_the_scene() -> None:
+    scene = example_scene(frames_per_trajectory=4)
+    with pytest.raises(ValueError) as error:
+        resolve(parse_spec(NAMED.format(policy=""), "named.toml"), scene, Path("unused"))
+    message = str(error.value)
+    assert "spec 'named', B: orbit_inward_hgh not in scene 'example'" in message
+    assert "orbit_inward_mid" in message and 'absent_trajectories = "drop"' in message  # what it has, the way out
+    assert "nowhere_*" not in message  # a wildcard matching nothing is no error
+
+
+def test_a_spec_that_allows_it_drops_the_absent_trajectory_and_says_so() -> None:
+    spec = parse_spec(NAMED.format(policy='\nabsent_trajectories = "drop"'), "named.toml")
+    resolved = resolve(spec, example_scene(frames_per_trajectory=4), Path("unused"))
+    assert resolved.runs[0].train == ("orbit_inward_low",) and resolved.runs[0].eval == ("orbit_outward_low",)
+    assert any("orbit_inward_hgh" in note for note in resolved.notes)
+    with pytest.raises(ValueError, match="absent_trajectories"):
+        parse_spec(NAMED.format(policy='\nabsent_trajectories = "ignore"'), "named.toml")
+
+
+def test_bench_run_refuses_an_absent_trajectory_before_writing(tmp_path: Path) -> None:
+    save_scene(example_scene(frames_per_trajectory=4), tmp_path / "scene")
+    (tmp_path / "named.toml").write_text(NAMED.format(policy=""))
+    out = tmp_path / "runs"
+    command = ["bench", "run", str(tmp_path / "named.toml"), "--scene", str(tmp_path / "scene"), "--out", str(out)]
+    result = CliRunner().invoke(app, command)
+    assert result.exit_code == 2, result.output
+    assert "orbit_inward_hgh not in scene 'example'" in " ".join(result.output.split())
+    assert not out.exists()
+
+
 @pytest.mark.parametrize(
     ("text", "message"),
     [

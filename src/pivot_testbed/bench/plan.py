@@ -61,6 +61,22 @@ def _match(patterns: list[str], names: list[str]) -> tuple[list[str], list[str]]
     return matched, unmatched
 
 
+def _is_wildcard(pattern: str) -> bool:
+    return any(c in pattern for c in "*?[")
+
+
+def _check_named(spec: Spec, family: str, benchmark: BenchmarkSpec, scene: Scene) -> None:
+    """Under `absent_trajectories = "error"`, every trajectory the benchmark names outright is in the scene."""
+    names = set(scene.trajectory_names)
+    absent = [p for p in [*benchmark.train, *benchmark.eval] if not _is_wildcard(p) and p not in names]
+    if absent and spec.absent_trajectories == "error":
+        raise ValueError(
+            f"spec {spec.name!r}, {family}: {', '.join(absent)} not in scene {scene.name!r} (it has "
+            f'{", ".join(scene.trajectory_names)}); fix the names, or set absent_trajectories = "drop" to run '
+            "without them"
+        )
+
+
 def _missing_source(scene: Scene, condition: ConditionSpec, train: list[str]) -> str | None:
     sources = scene.pose_sources()
     for code in filter(None, (condition.poses, condition.eval_poses)):
@@ -90,6 +106,7 @@ def resolve(spec: Spec, scene: Scene, scene_dir: Path, methods: list[str] | None
             notes.append(f"method {method} dropped on scene {scene.name!r}: it needs a synthetic scene's ground truth")
             chosen.remove(method)
     for family, benchmark in spec.benchmarks.items():
+        _check_named(spec, family, benchmark, scene)
         train, absent = _match(benchmark.train, names)
         if absent:
             notes.append(f"{family}: training trajectories not in scene {scene.name!r}: {', '.join(absent)}")
@@ -99,7 +116,7 @@ def resolve(spec: Spec, scene: Scene, scene_dir: Path, methods: list[str] | None
                 f"(it has {', '.join(names)})"
             )
         evaluated, absent_eval = _match(benchmark.eval, [n for n in names if n not in train])
-        explicit_absent = [p for p in absent_eval if not any(c in p for c in "*?[")]
+        explicit_absent = [p for p in absent_eval if not _is_wildcard(p)]
         if explicit_absent:
             notes.append(f"{family}: evaluation trajectories not in scene: {', '.join(explicit_absent)}")
         for condition in benchmark.conditions:

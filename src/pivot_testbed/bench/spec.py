@@ -5,7 +5,7 @@ from __future__ import annotations
 import tomllib
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
@@ -59,6 +59,10 @@ class BenchmarkSpec(_Model):
 class Spec(_Model):
     schema_version: int = 1
     name: str
+    absent_trajectories: Literal["error", "drop"] = "error"
+    """What a trajectory named outright (no wildcard) that a scene lacks does: `error` (the default: a
+    mistyped name is not quietly a smaller benchmark) or `drop` (the shipped preset, PIVOT v1's list adapted
+    to each scene, every drop said). A wildcard matching nothing is only said either way."""
     methods: list[str] = Field(default_factory=lambda: ["builtin"], min_length=1)
     seeds: list[int] = Field(default_factory=lambda: [0], min_length=1)
     benchmarks: dict[str, BenchmarkSpec] = Field(min_length=1)
