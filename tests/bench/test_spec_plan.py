@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
 
 from pivot_testbed.bench.plan import resolve
+from pivot_testbed.bench.runner import SPEC_FILE, claim_run_root
 from pivot_testbed.bench.spec import load_spec, parse_method_option, parse_spec, preset_spec
 from pivot_testbed.cli.main import app
 from pivot_testbed.scene.enums import IntrinsicsSource, PoseSource
@@ -174,3 +176,19 @@ def test_an_unseen_budget_reaches_every_benchmark() -> None:
     spec = preset_spec().with_unseen_budget(12)
     assert {b.max_unseen_frames for b in spec.benchmarks.values()} == {12}
     assert preset_spec().benchmarks["BM1"].max_unseen_frames is None
+
+
+def test_a_run_folder_is_the_same_spec_whatever_its_absent_trajectory_policy(tmp_path: Path) -> None:
+    """The policy only decides whether resolution fails; a folder written before the field existed (or under
+    the other policy) belongs to the same spec. Any other difference is another spec."""
+    spec = parse_spec(NAMED.format(policy=""), "named.toml")
+    earlier = spec.model_dump(mode="json")
+    del earlier["absent_trajectories"]
+    tmp_path.joinpath(SPEC_FILE).write_text(json.dumps(earlier))
+    claim_run_root(tmp_path, spec)
+    claim_run_root(tmp_path, spec.model_copy(update={"absent_trajectories": "drop"}))
+    with pytest.raises(ValueError, match="belongs to another spec"):
+        claim_run_root(tmp_path, spec.model_copy(update={"seeds": [1]}))
+    tmp_path.joinpath(SPEC_FILE).write_text(json.dumps({"name": "named", "schema_version": "two"}))
+    with pytest.raises(ValueError, match="belongs to another spec"):
+        claim_run_root(tmp_path, spec)

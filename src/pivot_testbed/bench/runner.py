@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from pydantic import ValidationError
 
 from pivot_testbed import __version__
 from pivot_testbed.bench.evaluate import FrameScore, score_renders
@@ -214,7 +215,11 @@ def claim_run_root(run_root: Path, spec: Spec) -> None:
     marker = run_root / SPEC_FILE
     if marker.is_file():
         existing = json.loads(marker.read_text())
-        if existing != document:
+        try:
+            same = Spec.model_validate(existing).identity() == spec.identity()
+        except ValidationError:  # a folder of another schema
+            same = False
+        if not same:
             raise ValueError(
                 f"{run_root}: this run folder belongs to another spec ({existing.get('name')!r}, "
                 f"benchmarks {sorted(existing.get('benchmarks', {}))}); use a new --out folder"

@@ -69,6 +69,11 @@ class Spec(_Model):
     method_options: dict[str, dict[str, Any]] = Field(default_factory=dict)
     """Options per method name, given to its factory: `[method_options.nerfacto] max_num_iterations = 500`."""
 
+    def identity(self) -> dict[str, Any]:
+        """What decides a run folder's results: everything but `absent_trajectories`, which only decides whether
+        a scene lacking a named trajectory is an error (the runs both policies allow are the same)."""
+        return self.model_dump(mode="json", exclude={"absent_trajectories"})
+
     def only(self, families: list[str]) -> Spec:
         missing = [f for f in families if f not in self.benchmarks]
         if missing:
