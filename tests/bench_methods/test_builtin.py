@@ -236,3 +236,22 @@ def test_an_export_with_nothing_to_reconstruct_still_renders(example_export: Pat
     for camera in cameras:
         with Image.open(tmp_path / "renders" / f"{camera.id}.png") as image:
             assert image.size == (camera.intrinsics.width, camera.intrinsics.height)
+
+
+def test_isolated_points_are_dropped_and_surfaces_kept() -> None:
+    """A dense grid (a surface) and five points far from anything (floaters): only the floaters go."""
+    from pivot_testbed.bench.methods.builtin import _not_isolated
+
+    grid = np.stack(np.meshgrid(np.arange(30.0), np.arange(30.0), [0.0]), axis=-1).reshape(-1, 3) * 0.1
+    floaters = np.array([[5.0, 5.0, 5.0], [-4.0, 1.0, 3.0], [1.0, 9.0, -2.0], [8.0, -6.0, 4.0], [0.0, 0.0, 7.0]])
+    keep = _not_isolated(np.concatenate([grid, floaters]), BuiltinSettings())
+    assert keep[: len(grid)].all() and not keep[len(grid) :].any()
+    assert _not_isolated(np.concatenate([grid, floaters]), BuiltinSettings(isolated_spacing=None)).all()
+    with pytest.raises(ValueError, match="isolated_spacing must be at least 1"):
+        BuiltinSettings(isolated_spacing=0.5)
+
+
+def test_the_training_summary_counts_the_dropped_points(clean_run: TrainedRun) -> None:
+    summary = json.loads((clean_run.work / TRAIN_SUMMARY).read_text())
+    assert summary["isolated_dropped"] > 0 and summary["settings"]["isolated_spacing"] == 4.0
+    assert summary["points"] == len(load_cloud(clean_run.work))

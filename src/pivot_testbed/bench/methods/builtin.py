@@ -8,8 +8,8 @@ points and worse renders, and views far from the training poses see surfaces not
 for.
 
 train: SIFT + matching + triangulation at the fixed poses (`sparse`), plane-sweep depth maps of every
-training image at the fixed poses, filtered for multi-view agreement and fused (`dense`), one disc
-radius per point from the local point spacing, and the background colour by direction where the
+training image at the fixed poses, filtered for multi-view agreement and fused (`dense`), isolated
+points (floaters) dropped, one disc radius per point from the local point spacing, and the background colour by direction where the
 training images see past every point (`environment`); kept as `points.npz` / `points.ply` (`cloud`) with
 a `train.json` summary. render: z-buffered discs + push-pull hole filling + the background map
 (`splat`), one PNG per camera.
@@ -39,7 +39,7 @@ from pivot_testbed.export.layout import IMAGES
 from pivot_testbed.fsutil import atomic_write_text
 
 TRAIN_SUMMARY = "train.json"
-IMPLEMENTATION_VERSION = 5
+IMPLEMENTATION_VERSION = 6
 """Bump when a change alters results, so earlier runs are not mistaken for current ones."""
 
 
@@ -59,10 +59,18 @@ class BuiltinSettings:
     """Disc radius = this x the local spacing (1: discs reach their neighbours, so surfaces close)."""
     radius_cap: float = 1.5
     """... but at most this x the cloud's median spacing, so an isolated (often wrong) point stays small."""
+    isolated_spacing: float | None = 4.0
+    """Points whose local spacing exceeds this x the cloud's median spacing are dropped before the background
+    map and the discs are made (None keeps every point). Such isolated points are mostly wrong matches
+    floating in free space, the blobs in a render's sky: what 3DGS prunes and COLMAP's fusion filters."""
 
     def __post_init__(self) -> None:
         if self.spacing_neighbours < 1 or self.radius_scale <= 0 or self.radius_cap <= 0:
             raise ValueError("builtin settings: spacing_neighbours >= 1, radius_scale and radius_cap positive")
+        if self.isolated_spacing is not None and self.isolated_spacing < 1:
+            raise ValueError(
+                f"builtin settings: isolated_spacing must be at least 1 (or None), got {self.isolated_spacing}"
+            )
 
 
 def _options(kind: type[Any], value: Any, name: str) -> Any:
@@ -83,6 +91,14 @@ def _radii(xyz: NDArray[np.float64], settings: BuiltinSettings) -> NDArray[np.fl
     if len(spacing) == 0:
         return spacing
     return settings.radius_scale * np.minimum(spacing, settings.radius_cap * float(np.median(spacing)))
+
+
+def _not_isolated(xyz: NDArray[np.float64], settings: BuiltinSettings) -> NDArray[np.bool_]:
+    """True for the points `isolated_spacing` keeps."""
+    if settings.isolated_spacing is None or len(xyz) < 2:
+        return np.ones(len(xyz), dtype=bool)
+    spacing = local_spacing(xyz, settings.spacing_neighbours)
+    return np.asarray(spacing <= settings.isolated_spacing * float(np.median(spacing)))
 
 
 def _mean_colour(views: Sequence[TrainingView]) -> NDArray[np.float32]:
@@ -156,6 +172,9 @@ class BuiltinMethod:
                 "seconds": time.perf_counter() - mark,
             }
         xyz, rgb, stage, error, track = _combine(sparse, dense_xyz, dense_rgb, support)
+        keep = _not_isolated(xyz, self.config)
+        xyz, rgb, stage, error, track = xyz[keep], rgb[keep], stage[keep], error[keep], track[keep]
+        summary["isolated_dropped"] = int(np.count_nonzero(~keep))
         environment = None
         if self.config.environment is not None:
             mark = time.perf_counter()
