@@ -9,10 +9,10 @@ for.
 
 train: SIFT + matching + triangulation at the fixed poses (`sparse`), plane-sweep depth maps of every
 training image at the fixed poses, filtered for multi-view agreement and fused (`dense`), isolated
-points (floaters) dropped, one disc radius per point from the local point spacing, and the background colour by direction where the
-training images see past every point (`environment`); kept as `points.npz` / `points.ply` (`cloud`) with
-a `train.json` summary. render: z-buffered discs + push-pull hole filling + the background map
-(`splat`), one PNG per camera.
+points (floaters) dropped, one disc radius per point from the local point spacing, and the background
+colour by direction where the training images see past every point (`environment`); kept as
+`points.npz` / `points.ply` (`cloud`) with a `train.json` summary. render: z-buffered discs + push-pull
+hole filling + the background map (`splat`), one PNG per camera.
 """
 
 from __future__ import annotations
