@@ -5,7 +5,7 @@ On a processed synthetic scene (with true intrinsics), writes copies whose calib
 scene as captured), and runs BM3's OO-calibrated condition on each, plus OO-optimized once, with the
 given methods. Prints, per method and scale, the mean PSNR / SSIM / LPIPS of the held-out frames and
 the PSNR difference against optimized intrinsics, and the largest pixel displacement the calibration
-error makes in the image (at 0.5 and 1.0 of the half-diagonal).
+error makes in the image (on the ellipse through the edge midpoints, and halfway to it).
 
 It separates two questions BM3 mixes: how far the calibration is off (the displacement), and how much of
 that a method absorbs by fitting its scene to the wrong camera (the gap). The oracle absorbs nothing.
@@ -55,7 +55,7 @@ def miscalibrated_scene(scene_dir: Path, folder: Path, scale: float) -> Path:
 
 def displacement_px(scene: Scene, trajectories: list[str]) -> tuple[float, float]:
     """Largest image distance (pixels) between where the true and the calibrated camera put the same ray,
-    over pixels at 0.5 and at 1.0 of the half-diagonal from the image centre."""
+    over pixels halfway to and on the ellipse through the image's edge midpoints (corners not sampled)."""
     worst = [0.0, 0.0]
     for trajectory in (t for t in scene.trajectories if t.name in trajectories):
         true = trajectory.intrinsics[IntrinsicsSource.TRUE]
@@ -112,7 +112,7 @@ def main() -> None:
     for method, group in results.groupby("method"):
         base = group[group.intrinsics == IntrinsicsSource.OPTIMIZED.value].iloc[0]
         print(f"\n{method}: optimized intrinsics PSNR {base.psnr:.3f} SSIM {base.ssim:.4f} LPIPS {base.lpips:.4f}")
-        print("  calibration error   shift at 0.5 / 1.0 half-diagonal   PSNR (vs optimized)   SSIM     LPIPS")
+        print("  calibration error   shift at 0.5 / 1.0 to the edge     PSNR (vs optimized)   SSIM     LPIPS")
         for row in group[group.intrinsics == IntrinsicsSource.CALIBRATED.value].itertuples():
             inner, corner = displacement[row.scene]
             print(
