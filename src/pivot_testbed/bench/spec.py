@@ -14,6 +14,7 @@ from pivot_testbed.scene.enums import IntrinsicsSource, UnregisteredPolicy
 from pivot_testbed.scene.io import format_validation_error
 
 PRESET_FAMILIES = ("BM1", "BM2", "BM3")
+DEFAULT_MIN_PAIRED_FRAMES = 30
 
 
 class _Model(BaseModel):
@@ -54,6 +55,10 @@ class BenchmarkSpec(_Model):
     """Frames per unseen trajectory, evenly spaced: an evaluation budget (None: all)."""
     unregistered: UnregisteredPolicy = UnregisteredPolicy.DROP
     conditions: list[ConditionSpec] = Field(min_length=1)
+    min_paired_frames: int = Field(default=DEFAULT_MIN_PAIRED_FRAMES, ge=2)
+    """Fewest evaluation frames a row of the report rests on before it is marked "under-powered" (the runs happen
+    either way): in BM2 / BM3 the frames a condition and its reference both scored; in BM1 each group, the seen
+    frames and the unseen frames (its interval resamples trajectories, so it also needs two of each)."""
 
 
 class Spec(_Model):
