@@ -19,14 +19,12 @@ for _var, _sub in (("XDG_CACHE_HOME", "xdg"), ("TORCH_HOME", "torch"), ("MPLCONF
 os.environ.setdefault("PIVOT_CACHE_DIR", str(_CACHE_ROOT / "pivot"))
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-FIXTURES = Path(__file__).resolve().parents[1].parent / "shared" / "fixtures"
+FIXTURES = Path(__file__).resolve().parent / "data"
 
 
 @pytest.fixture(scope="session")
 def fixtures_dir() -> Path:
-    """The shared real-data fixtures (`../shared/fixtures` beside the checkout)."""
-    if not FIXTURES.is_dir():
-        pytest.fail(f"shared fixtures not found at {FIXTURES}")
+    """The real-data fixtures shipped in the repository (`tests/data`, sources and licences in its README)."""
     return FIXTURES
 
 

@@ -41,7 +41,9 @@ def test_every_real_photo_matches_the_exiftool_dump(fixtures_dir: Path) -> None:
         assert meta.flight_yaw_deg == float(row["FlightYawDegree"]), name
         assert meta.timestamp == datetime.strptime(row["DateTimeOriginal"], "%Y:%m:%d %H:%M:%S"), name
         assert meta.model == row["Model"], name
-        assert f"{meta.width} {meta.height}" == row["ImageSize"], name
+        # The repository keeps 640x360 copies of the 4000x2250 originals the dump was made from.
+        assert (meta.width, meta.height) == (640, 360), name
+        assert row["ImageSize"] == "4000 2250", name
 
 
 def test_real_photo_camera_tags(fixtures_dir: Path) -> None:

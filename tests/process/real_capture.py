@@ -1,8 +1,9 @@
-"""A raw capture folder built from the real Brighton Beach photos (downscaled, metadata kept)."""
+"""A raw capture folder built from the real Brighton Beach photos (640x360 copies, metadata kept)."""
 
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 from PIL import Image
@@ -12,14 +13,14 @@ WIDTH, HEIGHT = 640, 360
 
 
 def brighton_capture(fixtures_dir: Path, root: Path, count: int = 18) -> Path:
-    """The first `count` photos at 640x360 with their EXIF and DJI XMP, a v1 catalogue and a calibration."""
+    """The first `count` photos (shipped at 640x360 with their EXIF and DJI XMP), a v1 catalogue and a calibration."""
     folder = root / TRAJECTORY
     folder.mkdir(parents=True)
     photos = sorted((fixtures_dir / "real" / "dji_photos_brighton_beach").glob("*.JPG"))[:count]
     for photo in photos:
         with Image.open(photo) as image:
-            small = image.resize((WIDTH, HEIGHT), Image.Resampling.LANCZOS)
-            small.save(folder / photo.name, quality=92, exif=image.info["exif"], xmp=image.info["xmp"])
+            assert image.size == (WIDTH, HEIGHT), photo
+        shutil.copy(photo, folder / photo.name)
     entry = {
         "mandatory_level": "core",
         "motion_type": "bev_traverse",
