@@ -4,7 +4,6 @@ installed), to the values the ground truth says the device wrote; clocks of vide
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 from datetime import datetime, timedelta
 from pathlib import Path
@@ -19,6 +18,7 @@ from pivot_testbed.compat.v1_calibration import read_v1_calibration
 from pivot_testbed.geometry import enu_from_geodetic
 from pivot_testbed.synth.capture import CaptureResult
 from pivot_testbed.synth.ground_truth import GroundTruth, GroundTruthTrajectory
+from tests.system import require_executable
 
 EPOCH = datetime(1970, 1, 1)
 ATTITUDE = ("gimbal_yaw_deg", "gimbal_pitch_deg", "gimbal_roll_deg", "flight_yaw_deg", "flight_pitch_deg",
@@ -103,8 +103,8 @@ def test_photos_carry_the_measured_values(tiny_dir: Path, tiny_truth: GroundTrut
             )
 
 
-@pytest.mark.skipif(shutil.which("exiftool") is None, reason="ExifTool is not installed")
 def test_exiftool_reads_the_photos(tiny_dir: Path, tiny_truth: GroundTruth) -> None:
+    require_executable("exiftool", "libimage-exiftool-perl")
     frame = _photos(tiny_truth)[0].frames[0]
     result = subprocess.run(
         ["exiftool", "-json", "-n", "-GPSLatitude", "-GPSLongitude", "-XMP-drone-dji:all", str(tiny_dir / frame.file)],
@@ -112,7 +112,8 @@ def test_exiftool_reads_the_photos(tiny_dir: Path, tiny_truth: GroundTruth) -> N
     )  # fmt: skip
     tags = json.loads(result.stdout)[0]
     assert tags["GPSLatitude"] == pytest.approx(frame.measured["latitude_deg"], abs=1e-8)
-    assert tags["GimbalYawDegree"] == pytest.approx(frame.measured["gimbal_yaw_deg"], abs=0.006)
+    # ExifTool passes the XMP text through as written: a signed decimal, as a DJI camera writes it.
+    assert float(tags["GimbalYawDegree"]) == pytest.approx(frame.measured["gimbal_yaw_deg"], abs=0.006)
 
 
 def test_videos_and_srt_agree_frame_by_frame(tiny_dir: Path, tiny_truth: GroundTruth) -> None:

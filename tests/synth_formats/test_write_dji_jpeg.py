@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import shutil
 import struct
 import subprocess
 from dataclasses import replace
@@ -17,6 +16,7 @@ from PIL import ExifTags, Image
 from pivot_testbed.capture.dji import read_photo_metadata
 from pivot_testbed.synth.formats import PhotoTags, dji_photo_name, write_dji_jpeg
 from pivot_testbed.synth.formats.dji_jpeg import DRONE_DJI_NAMESPACE, XMP_HEADER
+from tests.system import require_executable
 
 GPS_QUANTUM = 1e-6 / 3600  # degrees: the EXIF seconds are written in micro-arcseconds
 TAGS = PhotoTags(
@@ -139,20 +139,24 @@ def test_southern_western_below_sea_level_and_aware_time(tmp_path: Path) -> None
     assert -(d + m / 60 + s / 3600) == pytest.approx(-151.2093, abs=GPS_QUANTUM)
 
 
-@pytest.mark.skipif(shutil.which("exiftool") is None, reason="ExifTool is not installed")
 def test_exiftool_reads_the_tags(tmp_path: Path) -> None:
+    require_executable("exiftool", "libimage-exiftool-perl")
     path = tmp_path / "e.JPG"
     write_dji_jpeg(path, _image(), TAGS)
     result = subprocess.run(["exiftool", "-j", "-n", str(path)], capture_output=True, check=True, text=True)
     (tags,) = json.loads(result.stdout)
+    # ExifTool passes XMP text through as written: signed decimals, like a DJI camera's own ("+198.31").
+    xmp = {name: float(tags[name]) for name in ("AbsoluteAltitude", "RelativeAltitude", "GimbalYawDegree",
+                                                "GimbalPitchDegree", "FlightYawDegree")}  # fmt: skip
+    assert tags["AbsoluteAltitude"].startswith("+")
     assert tags["GPSLatitude"] == pytest.approx(TAGS.latitude_deg, abs=1e-9)
     assert tags["GPSLongitude"] == pytest.approx(TAGS.longitude_deg, abs=1e-9)
     assert tags["GPSAltitude"] == pytest.approx(530.25, abs=1e-3)
-    assert tags["AbsoluteAltitude"] == pytest.approx(530.25)
-    assert tags["RelativeAltitude"] == pytest.approx(30.1)
-    assert tags["GimbalYawDegree"] == pytest.approx(12.3)
-    assert tags["GimbalPitchDegree"] == pytest.approx(-90.0)
-    assert tags["FlightYawDegree"] == pytest.approx(14.56)
+    assert xmp["AbsoluteAltitude"] == pytest.approx(530.25)
+    assert xmp["RelativeAltitude"] == pytest.approx(30.1)
+    assert xmp["GimbalYawDegree"] == pytest.approx(12.3)
+    assert xmp["GimbalPitchDegree"] == pytest.approx(-90.0)
+    assert xmp["FlightYawDegree"] == pytest.approx(14.56)
     assert (tags["Make"], tags["Model"]) == ("DJI", "FC8482")
     assert tags["FocalLengthIn35mmFormat"] == 24
     assert (tags["ImageWidth"], tags["ImageHeight"]) == (64, 48)

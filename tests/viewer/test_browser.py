@@ -1,6 +1,6 @@
 """The viewer in a real browser: headless Chromium (software WebGL) draws the scene and shows the panels.
 
-Skipped, with the reason, only when no Chromium is installed (Debian: `apt-get install chromium`).
+Needs Chromium (Debian `chromium`, installed by `scripts/system-packages.sh`); without it the tests fail and say so.
 """
 
 from __future__ import annotations
@@ -15,10 +15,8 @@ from PIL import Image
 
 from pivot_testbed.viewer import Layer, SceneViewer, ViewerConfig, start_viewer
 from pivot_testbed.viewer.controls import set_value
+from tests.system import require_executable
 from tests.viewer.browser import Browser, find_chromium
-
-CHROMIUM = find_chromium()
-pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="chromium not installed (Debian package `chromium`)")
 
 CANVAS_REGION = (slice(160, 800), slice(0, 860))
 """Rows and columns of the 1280x800 page that only the 3D canvas covers (left of the control panel,
@@ -54,8 +52,8 @@ def served(scene_folder: Path) -> Iterator[SceneViewer]:
 
 @pytest.fixture(scope="module")
 def browser(served: SceneViewer, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Browser]:
-    assert CHROMIUM is not None
-    with Browser(CHROMIUM, tmp_path_factory.mktemp("chromium") / "profile", timeout_s=60.0) as opened:
+    chromium = find_chromium() or require_executable("chromium", "chromium")
+    with Browser(chromium, tmp_path_factory.mktemp("chromium") / "profile", timeout_s=60.0) as opened:
         opened.navigate(served.url)
         opened.wait_for(CONTROLS_SHOWN, timeout_s=60.0)
         yield opened
