@@ -13,7 +13,7 @@ from the folder `benchmarks/device_kit.sh` packs here. Checks, on ``--device``:
 
 Prints one line per check and exits 1 if any fails; the throughput itself is `metrics_throughput.py`.
 
-    python3 benchmarks/metrics_device_check.py [--device cuda] [--lpips-images ../shared/fixtures/lpips]
+    python3 benchmarks/metrics_device_check.py [--device cuda] [--lpips-images tests/data/lpips]
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ def _report(name: str, ok: bool, detail: str) -> bool:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--device", default="cuda", help="torch device: cuda, cuda:1, cpu (a dry run) ...")
-    default_images = Path(__file__).resolve().parents[2] / "shared" / "fixtures" / "lpips"
+    default_images = Path(__file__).resolve().parents[1] / "tests" / "data" / "lpips"
     parser.add_argument("--lpips-images", type=Path, default=default_images, help="ex_ref/p0/p1.png")
     parser.add_argument("--frames", type=int, default=4)
     parser.add_argument("--height", type=int, default=540)

@@ -121,7 +121,7 @@ def _check_non_negative(record: Any) -> None:
 class CalibrationErrorModel:
     """How far a physical calibration lies from the true camera (one draw per calibration file).
 
-    The defaults are sized from v1's own files (`shared/fixtures/pivot_v1`), which calibrate the same lens
+    The defaults are sized from v1's own files (`tests/data/pivot_v1`), which calibrate the same lens
     twice per lens type: the 16:9 photo mode is a crop of the 4:3 sensor, so after cropping and scaling
     the two calibrations should agree, and their differences are those of two independent draws (sigma
     times the square root of 2). Standard lens, 16:9 against 4:3: focal -1.09 %, principal point (-82, +8)
