@@ -175,10 +175,18 @@ def test_spherical_harmonics_match_gsplat_reference(degree: int) -> None:
 
 
 @pytest.mark.parametrize(
-    ("seed", "rasterize_mode", "with_background"),
-    [(0, "classic", False), (1, "classic", True), (2, "antialiased", True)],
+    ("seed", "rasterize_mode", "with_background", "backend"),
+    [
+        (0, "classic", False, "compiled"),
+        (1, "classic", True, "compiled"),
+        (2, "antialiased", True, "compiled"),
+        (0, "classic", False, "torch"),
+        (2, "antialiased", True, "torch"),
+    ],
 )
-def test_images_and_gradients_match_a_per_pixel_loop(seed: int, rasterize_mode: str, with_background: bool) -> None:
+def test_images_and_gradients_match_a_per_pixel_loop(
+    seed: int, rasterize_mode: str, with_background: bool, backend: str
+) -> None:
     scene = _scene(seed, n=30)
     scene["means"][:, :2] *= 0.6  # crowded in the middle: pixels there reach the cut-off; the borders stay empty
     scene["scales"] *= 2.0
@@ -187,7 +195,7 @@ def test_images_and_gradients_match_a_per_pixel_loop(seed: int, rasterize_mode: 
     scene = _with_grad(scene)
     backgrounds = torch.tensor([[0.2, 0.5, 0.9]], dtype=DTYPE, requires_grad=True) if with_background else None
     image, alpha, meta = rasterization(
-        **scene, width=WIDTH, height=HEIGHT, backgrounds=backgrounds, rasterize_mode=rasterize_mode
+        **scene, width=WIDTH, height=HEIGHT, backgrounds=backgrounds, rasterize_mode=rasterize_mode, backend=backend
     )
     meta["means2d"].retain_grad()
     ref_image, ref_alpha, ref_means2d, n_stopped = _reference_render(
@@ -227,15 +235,23 @@ def test_sh_colours_and_several_cameras_match_the_loop_and_single_calls() -> Non
         torch.testing.assert_close(one[0], image[c])
 
 
-def test_small_fragment_budget_gives_the_same_images_and_gradients() -> None:
-    scene = _with_grad(_scene(4, n=30, n_cameras=2))
-    weights = _weights(torch.Size([2, HEIGHT, WIDTH, 3]), 6)
+def test_backends_and_fragment_budgets_give_the_same_images_and_gradients() -> None:
+    """The compiled loops, and the PyTorch fragment runs in one band or many, on a larger crowded scene."""
+    scene = _scene(4, n=400, n_cameras=2)
+    scene["means"][:, :2] *= 0.8
+    scene = _with_grad(scene)
+    width, height = 61, 37  # not multiples of the 16-pixel tiles
+    scene["Ks"][:, :2] *= 2.5
+    weights = _weights(torch.Size([2, height, width, 3]), 6)
     results = []
-    for budget in (1 << 20, 37):  # one band, then many bands of a row or two
-        image, _, _ = rasterization(**scene, width=WIDTH, height=HEIGHT, fragment_budget=budget)
-        results.append((image, _grads(image, scene, weights)))
-    torch.testing.assert_close(results[0][0], results[1][0])
-    torch.testing.assert_close(results[0][1], results[1][1])
+    for backend, budget in (("compiled", 1 << 20), ("torch", 1 << 20), ("torch", 500)):
+        image, alpha, _ = rasterization(**scene, width=width, height=height, fragment_budget=budget, backend=backend)
+        results.append((image, alpha, _grads(image + alpha, scene, weights)))
+    assert float(results[0][1].detach().max()) > 0.999  # some pixels reach the cut-off
+    for other in results[1:]:
+        torch.testing.assert_close(results[0][0], other[0])
+        torch.testing.assert_close(results[0][1], other[1])
+        torch.testing.assert_close(results[0][2], other[2])
 
 
 def test_culled_gaussians_change_nothing_and_get_finite_zero_gradients() -> None:
@@ -269,9 +285,12 @@ def test_empty_scene_renders_the_background() -> None:
     assert meta["radii"].shape == (2, 0, 2)
 
 
-def test_expected_depth_and_absgrad() -> None:
+@pytest.mark.parametrize("backend", ["compiled", "torch"])
+def test_expected_depth_and_absgrad(backend: str) -> None:
     scene = _with_grad(_scene(6))
-    image, alpha, meta = rasterization(**scene, width=WIDTH, height=HEIGHT, render_mode="RGB+ED", absgrad=True)
+    image, alpha, meta = rasterization(
+        **scene, width=WIDTH, height=HEIGHT, render_mode="RGB+ED", absgrad=True, backend=backend
+    )
     rgb, _, _ = rasterization(**scene, width=WIDTH, height=HEIGHT)
     depth_only, _, _ = rasterization(**scene, width=WIDTH, height=HEIGHT, render_mode="D")
     torch.testing.assert_close(image[..., :3], rgb)
@@ -296,6 +315,7 @@ def test_expected_depth_and_absgrad() -> None:
         ({"Ks": torch.zeros(2, 3, 3)}, "Ks"),
         ({"render_mode": "RGBD"}, "render_mode"),
         ({"backgrounds": torch.zeros(1, 4)}, "backgrounds"),
+        ({"backend": "cuda"}, "backend"),
     ],
 )
 def test_bad_input_is_a_clear_error(change: dict[str, object], message: str) -> None:

@@ -20,9 +20,11 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import torch
 
 from pivot_testbed.bench.methods.gsplat._projection import ALPHA_THRESHOLD
+from pivot_testbed.bench.methods.gsplat._tiles_kernel import TILE_PX, composite_backward, composite_forward
 
 MAX_ALPHA = 0.999
 """gsplat's clamp of a fragment's alpha."""
@@ -276,6 +278,109 @@ def _scatter(plan: DrawPlan, pair_values: torch.Tensor, like: torch.Tensor) -> t
     return full.reshape(like.shape)
 
 
+@dataclass(frozen=True)
+class _Tiles:
+    """gsplat's tile lists: for each 16x16 tile of each camera, the pairs whose box touches it, nearest first."""
+
+    tile_start: torch.Tensor  # [n_tiles + 1] int64
+    entries: torch.Tensor  # [n_entries] int64 index into the plan's pairs
+    boxes: torch.Tensor  # [V, 4] int64 x0, x1, y0, y1 (tall rows)
+    tiles_x: int
+    tiles_y: int
+    height: int
+
+
+def _make_tiles(plan: DrawPlan, height: int) -> _Tiles:
+    tile = TILE_PX
+    tiles_x, tiles_y = -(-plan.width // tile), -(-height // tile)
+    n_cameras = plan.n_pixels // (plan.width * height)
+    local_y0, local_y1 = plan.y0 - plan.tall_offset_px, plan.y1 - plan.tall_offset_px
+    tx0, tx1 = plan.x0 // tile, (plan.x1 - 1) // tile + 1
+    ty0, ty1 = local_y0 // tile, (local_y1 - 1) // tile + 1
+    counts = (tx1 - tx0) * (ty1 - ty0)
+    total = int(counts.sum())
+    owner = torch.repeat_interleave(torch.arange(counts.numel()), counts, output_size=total)
+    offset = torch.arange(total) - (torch.cumsum(counts, 0) - counts)[owner]
+    span = (tx1 - tx0)[owner]
+    row = torch.div(offset, span, rounding_mode="floor")
+    camera = torch.div(plan.tall_offset_px, height, rounding_mode="floor")
+    tile_ids = ((camera[owner] * tiles_y + ty0[owner] + row) * tiles_x + tx0[owner] + (offset - row * span)).int()
+    tile_ids, order = torch.sort(tile_ids, stable=True)
+    n_tiles = n_cameras * tiles_x * tiles_y
+    tile_start = torch.zeros(n_tiles + 1, dtype=torch.int64)
+    tile_start[1:] = torch.cumsum(torch.bincount(tile_ids, minlength=n_tiles), 0)
+    boxes = torch.stack([plan.x0, plan.x1, plan.y0, plan.y1], dim=-1).contiguous()
+    return _Tiles(tile_start, owner[order].contiguous(), boxes, tiles_x, tiles_y, height)
+
+
+class _CompositeCompiled(torch.autograd.Function):
+    """`_Composite` computed by the compiled per-pixel loops of `_tiles_kernel` (same inputs and outputs)."""
+
+    @staticmethod
+    def forward(
+        ctx: Any,
+        means2d: torch.Tensor,
+        conics: torch.Tensor,
+        opacities: torch.Tensor,
+        colors: torch.Tensor,
+        plan: DrawPlan,
+        absgrad: bool,
+        height: int,
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        tiles = _make_tiles(plan, height)
+        gaussians, pair_colors = _kernel_inputs(plan, means2d, conics, opacities, colors)
+        accumulated, transmittance, last = composite_forward(
+            tiles.tile_start.numpy(), tiles.entries.numpy(), tiles.boxes.numpy(), gaussians, pair_colors,
+            tiles.tiles_x, tiles.tiles_y, plan.width, height,
+        )  # fmt: skip
+        ctx.plan, ctx.tiles, ctx.absgrad = plan, tiles, absgrad
+        ctx.kernel_inputs = (gaussians, pair_colors, transmittance, last)
+        ctx.save_for_backward(means2d, conics, opacities, colors)
+        dtype = colors.dtype
+        return torch.from_numpy(accumulated).to(dtype), torch.from_numpy(1.0 - transmittance).to(dtype)
+
+    @staticmethod
+    def backward(ctx: Any, grad_accumulated: torch.Tensor, grad_alpha: torch.Tensor) -> tuple[torch.Tensor | None, ...]:
+        means2d, conics, opacities, colors = ctx.saved_tensors
+        plan: DrawPlan = ctx.plan
+        tiles: _Tiles = ctx.tiles
+        gaussians, pair_colors, transmittance, last = ctx.kernel_inputs
+        entry_grads = composite_backward(
+            tiles.tile_start.numpy(), tiles.entries.numpy(), tiles.boxes.numpy(), gaussians, pair_colors,
+            tiles.tiles_x, tiles.tiles_y, plan.width, tiles.height, transmittance, last,
+            grad_accumulated.detach().double().contiguous().numpy(), grad_alpha.detach().double().contiguous().numpy(),
+        )  # fmt: skip
+        pair_grads = torch.zeros(plan.pair_ids.numel(), entry_grads.shape[1], dtype=torch.float64)
+        pair_grads.index_add_(0, tiles.entries, torch.from_numpy(entry_grads))
+        pair_grads = pair_grads.to(colors.dtype)
+        if ctx.absgrad:
+            means2d.absgrad = _scatter(plan, pair_grads[:, 6:8].contiguous(), means2d)
+        return (
+            _scatter(plan, pair_grads[:, 0:2].contiguous(), means2d),
+            _scatter(plan, pair_grads[:, 2:5].contiguous(), conics),
+            _scatter(plan, pair_grads[:, 5].contiguous(), opacities),
+            _scatter(plan, pair_grads[:, 8:].contiguous(), colors),
+            None,
+            None,
+            None,
+        )
+
+
+def _kernel_inputs(
+    plan: DrawPlan, means2d: torch.Tensor, conics: torch.Tensor, opacities: torch.Tensor, colors: torch.Tensor
+) -> tuple[np.ndarray, np.ndarray]:
+    pair_means, pair_conics, pair_opacities, pair_colors = _gather(plan, means2d, conics, opacities, colors)
+    tall_y = pair_means[:, 1:2].double() + plan.tall_offset_px[:, None].double()
+    gaussians = torch.cat(
+        [pair_means[:, :1].double(), tall_y, pair_conics.double(), pair_opacities[:, None].double()], 1
+    )
+    return gaussians.detach().contiguous().numpy(), pair_colors.detach().double().contiguous().numpy()
+
+
+BACKENDS = ("compiled", "torch")
+"""`compiled`: gsplat's per-pixel loops compiled with Numba (fast); `torch`: vectorized fragment runs."""
+
+
 def composite(
     means2d: torch.Tensor,
     conics: torch.Tensor,
@@ -283,7 +388,12 @@ def composite(
     colors: torch.Tensor,
     plan: DrawPlan,
     absgrad: bool,
+    height: int,
+    backend: str = "compiled",
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Colour sums [C * H * W, D] and alphas [C * H * W] of the plan's pairs (differentiable)."""
-    accumulated, alpha = _Composite.apply(means2d, conics, opacities, colors, plan, absgrad)
+    if backend == "compiled":
+        accumulated, alpha = _CompositeCompiled.apply(means2d, conics, opacities, colors, plan, absgrad, height)
+    else:
+        accumulated, alpha = _Composite.apply(means2d, conics, opacities, colors, plan, absgrad)
     return accumulated, alpha

@@ -19,7 +19,7 @@ from typing import Any
 
 import torch
 
-from pivot_testbed.bench.methods.gsplat._composite import DEFAULT_FRAGMENT_BUDGET, composite, make_plan
+from pivot_testbed.bench.methods.gsplat._composite import BACKENDS, DEFAULT_FRAGMENT_BUDGET, composite, make_plan
 from pivot_testbed.bench.methods.gsplat._projection import check_finite_cameras, project
 from pivot_testbed.bench.methods.gsplat._sh import MAX_SH_DEGREE, sh_colors
 
@@ -49,6 +49,7 @@ def rasterization(
     rasterize_mode: str = "classic",
     camera_model: str = "pinhole",
     fragment_budget: int = DEFAULT_FRAGMENT_BUDGET,
+    backend: str = "compiled",
 ) -> tuple[torch.Tensor, torch.Tensor, dict[str, Any]]:
     """Render N Gaussians through C cameras -> (colours [C, H, W, D], alphas [C, H, W, 1], meta).
 
@@ -64,7 +65,7 @@ def rasterization(
     """
     n_gaussians = _check_inputs(
         means, quats, scales, opacities, colors, viewmats, Ks, width, height, sh_degree, packed, backgrounds,
-        render_mode, rasterize_mode, camera_model, fragment_budget,
+        render_mode, rasterize_mode, camera_model, fragment_budget, backend,
     )  # fmt: skip
     check_finite_cameras(viewmats, Ks)
     n_cameras = viewmats.shape[0]
@@ -92,7 +93,7 @@ def rasterization(
 
     plan = make_plan(visible, projection.depths, projection.means2d, projection.radii, width, height, fragment_budget)
     accumulated, alpha = composite(
-        projection.means2d, projection.conics, projection.opacities, pair_colors, plan, absgrad
+        projection.means2d, projection.conics, projection.opacities, pair_colors, plan, absgrad, height, backend
     )
     render_colors = accumulated.reshape(n_cameras, height, width, n_channels)
     render_alphas = alpha.reshape(n_cameras, height, width, 1)
@@ -142,6 +143,7 @@ def _check_inputs(
     rasterize_mode: str,
     camera_model: str,
     fragment_budget: int,
+    backend: str,
 ) -> int:
     """Clear errors naming the argument and what was expected; returns N."""
     if packed:
@@ -154,6 +156,8 @@ def _check_inputs(
         raise ValueError(f"rasterize_mode: expected one of {RASTERIZE_MODES}, got {rasterize_mode!r}")
     if width <= 0 or height <= 0:
         raise ValueError(f"width, height: expected positive image sizes, got {width} x {height}")
+    if backend not in BACKENDS:
+        raise ValueError(f"backend: expected one of {BACKENDS}, got {backend!r}")
     if fragment_budget <= 0:
         raise ValueError(f"fragment_budget: expected a positive count, got {fragment_budget}")
     if means.dim() != 2 or means.shape[1] != 3:
