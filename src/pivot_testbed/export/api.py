@@ -1,6 +1,8 @@
 """`export_scene`: a processed scene -> what a reconstruction method reads, under one condition.
 
-Steps: split the frames under the condition (`split`), take or compute the benchmark's normalization
+Steps: with `PoseFit.MATCHED` and non-optimized intrinsics, swap the scene's optimized poses and points for
+those refit with the intrinsics held fixed (`sfm.refit`, cached; recorded in the manifest as `pose_refit`),
+split the frames under the condition (`split`), take or compute the benchmark's normalization
 (`normalization`), decide how nerfstudio holds the camera models (`nerfstudio.plan_camera_models`), then
 write into a staging folder (`staging`) the images, the format's files (`transforms.json` +
 `sparse_pc.ply`, or `sparse/0/`), `eval_cameras.json` and `manifest.json`, and rename it into place.
@@ -39,8 +41,9 @@ from pivot_testbed.export.undistort import Undistortion, undistort_image, undist
 from pivot_testbed.fsutil import check_target, staged_folder
 from pivot_testbed.scene.enums import CameraModel
 from pivot_testbed.scene.io import load_scene, scene_file
-from pivot_testbed.scene.model import Scene
+from pivot_testbed.scene.model import Intrinsics, Scene
 from pivot_testbed.scene.points import PointCloud, read_points_ply, write_points_ply
+from pivot_testbed.sfm.refit import SceneRefit, refit_scene_poses, with_refit_poses
 
 
 @dataclass(frozen=True)
@@ -64,6 +67,11 @@ def _check_not_scene(out: Path, scene_dir: Path) -> None:
         raise ValueError(f"{out}: the output folder would replace the scene folder {scene_dir} (or a folder above it)")
 
 
+def undistortion_key(trajectory: str, intrinsics: Intrinsics) -> str:
+    """Undistortions are per trajectory and intrinsics source (evaluation cameras may use other intrinsics)."""
+    return f"{trajectory}/{intrinsics.source.value}"
+
+
 def _exported_frames(
     plan: SplitPlan, normalization: Normalization, undistort: bool, scene_dir: Path
 ) -> tuple[list[ExportedFrame], dict[str, Undistortion]]:
@@ -78,7 +86,7 @@ def _exported_frames(
         frame, pose = planned.frame, planned.pose
         assert pose is not None  # exported frames always have a pose
         name = frame.trajectory_name
-        intrinsics = plan.intrinsics[name]
+        intrinsics = plan.intrinsics_of(planned)
         width, height = image_size(scene_dir / frame.image)
         if (width, height) != (intrinsics.width, intrinsics.height):
             raise ValueError(
@@ -86,8 +94,9 @@ def _exported_frames(
                 f"{intrinsics.source.value} intrinsics are {intrinsics.width}x{intrinsics.height}"
             )
         undistorted = undistort and intrinsics.model not in (CameraModel.SIMPLE_PINHOLE, CameraModel.PINHOLE)
-        if undistorted and name not in undistortions:
-            undistortions[name] = undistortion_for(intrinsics)
+        key = undistortion_key(name, intrinsics)
+        if undistorted and key not in undistortions:
+            undistortions[key] = undistortion_for(intrinsics)
         captured = f"{IMAGES}/{image_name(frame)}"
         frames.append(
             ExportedFrame(
@@ -102,7 +111,7 @@ def _exported_frames(
                 rotation_source=pose.rotation_source,
                 fell_back=planned.fell_back,
                 intrinsics=intrinsics,
-                image_intrinsics=undistortions[name].pinhole if undistorted else intrinsics,
+                image_intrinsics=undistortions[key].pinhole if undistorted else intrinsics,
                 undistorted=undistorted,
             )
         )
@@ -125,7 +134,8 @@ def _write_images(
             placements[link_or_copy(source, staging / frame.captured_image).value] += 1
             written.append(frame.captured_image)
         if frame.undistorted:
-            undistort_image(source, staging / frame.image, undistortions[frame.trajectory])
+            undistortion = undistortions[undistortion_key(frame.trajectory, frame.intrinsics)]
+            undistort_image(source, staging / frame.image, undistortion)
             placements[Placement.WRITTEN.value] += 1
             written.append(frame.image)
         for image in written:
@@ -134,10 +144,12 @@ def _write_images(
     return {p.value: placements[p.value] for p in Placement}
 
 
-def _points(scene: Scene, scene_dir: Path, normalization: Normalization) -> ExportPoints | None:
+def _points(
+    scene: Scene, scene_dir: Path, normalization: Normalization, refit: SceneRefit | None
+) -> ExportPoints | None:
     if scene.points is None:
         return None
-    cloud = read_points_ply(scene_dir / scene.points)
+    cloud = read_points_ply(scene_dir / scene.points) if refit is None else refit.points
     return ExportPoints(normalization.points_to_export(cloud.positions_m), cloud.colors_rgb)
 
 
@@ -165,6 +177,10 @@ def export_scene(
     scene_dir = file.parent
     _check_not_scene(out, scene_dir)
     check_target(out, overwrite)
+    refit = None
+    if options.condition.refits_poses:
+        refit = refit_scene_poses(scene, scene_dir, options.condition.intrinsics)
+        scene = with_refit_poses(scene, refit)
     plan = plan_split(scene, options.condition, options.roles)
     origin = "given" if normalization is not None else "computed"
     if normalization is None:
@@ -173,7 +189,7 @@ def export_scene(
     camera_models = plan_camera_models(plan, options.mixed_models) if nerfstudio else None
     undistort = camera_models is not None and camera_models.undistort
     frames, undistortions = _exported_frames(plan, normalization, undistort, scene_dir)
-    points = _points(scene, scene_dir, normalization)
+    points = _points(scene, scene_dir, normalization, refit)
     header = {"scene": scene.name, "condition": options.condition.as_dict()}
     with staged_folder(out, overwrite) as staging:
         images = _write_images(staging, frames, undistortions, scene_dir, options.downscales)
@@ -185,7 +201,8 @@ def export_scene(
             if points is not None:
                 # PointCloud's positions here are export coordinates, not metres (same PLY layout).
                 write_points_ply(staging / SPARSE_PLY, PointCloud(points.xyz, points.colors_rgb))
-                points_record = {"source": scene.points, "count": len(points), "file": SPARSE_PLY}
+                source = scene.points if refit is None else "pose refit (manifest pose_refit)"
+                points_record = {"source": source, "count": len(points), "file": SPARSE_PLY}
                 ply_file = SPARSE_PLY
             _dump(staging / TRANSFORMS, transforms_document(frames, normalization, camera_models, ply_file))
             files["transforms"] = TRANSFORMS
@@ -193,7 +210,11 @@ def export_scene(
             write_colmap_model(staging / COLMAP_MODEL, frames, points)
             files["colmap_model"] = COLMAP_MODEL
             if points is not None:
-                points_record = {"source": scene.points, "count": len(points), "file": f"{COLMAP_MODEL}/points3D.bin"}
+                points_record = {
+                    "source": scene.points if refit is None else "pose refit (manifest pose_refit)",
+                    "count": len(points),
+                    "file": f"{COLMAP_MODEL}/points3D.bin",
+                }
         _dump(staging / EVAL_CAMERAS, eval_cameras_document(frames, options.downscales, header))
         manifest = manifest_document(
             scene=SceneReference(scene.name, hashlib.sha256(file.read_bytes()).hexdigest(), str(scene_dir.resolve())),
@@ -206,6 +227,7 @@ def export_scene(
             points=points_record,
             camera_models=camera_models,
             files=files,
+            pose_refit=None if refit is None else refit.record(),
         )
         _dump(staging / MANIFEST, manifest)
     return ExportResult(out, plan, normalization, origin, camera_models, tuple(frames), manifest)

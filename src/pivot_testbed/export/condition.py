@@ -3,8 +3,11 @@
 A condition fixes which pose source gives each frame's translation and rotation (`PoseCondition`), which
 intrinsics source every camera uses, and what happens to frames that lack an asked-for pose source. It may
 apply a different pose condition to the evaluation frames than to the training frames (by default the
-same, as in PIVOT v1). The roles say which trajectories train (with a held-out share of their frames for
-"seen" evaluation) and which only evaluate ("unseen"); every other trajectory is left out.
+same, as in PIVOT v1), and bring those evaluation poses into the training poses' frame (`eval_aligned`).
+Optimized poses under other intrinsics than the optimized ones are either the scene's own (`PoseFit.REUSED`,
+PIVOT v1) or refit with those intrinsics held fixed (`PoseFit.MATCHED`, `sfm.refit`). The roles say which
+trajectories train (with a held-out share of their frames for "seen" evaluation) and which only evaluate
+("unseen"); every other trajectory is left out.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ from enum import StrEnum
 from typing import Any
 
 from pivot_testbed.scene.conditions import PoseCondition
-from pivot_testbed.scene.enums import IntrinsicsSource, UnregisteredPolicy
+from pivot_testbed.scene.enums import IntrinsicsSource, PoseSource, UnregisteredPolicy
 
 
 class ExportFormat(StrEnum):
@@ -39,6 +42,16 @@ class MixedModels(StrEnum):
     `eval_cameras.json` keeps the captured images and their models as the ground truth."""
 
 
+class PoseFit(StrEnum):
+    """Which optimized poses go with intrinsics other than the optimized ones (`calibrated`, `true`)."""
+
+    MATCHED = "matched"
+    """Refit with those intrinsics held fixed (`sfm.refit`): a pose and intrinsics pair fitted together, as the
+    optimized poses are with the optimized intrinsics."""
+    REUSED = "reused"
+    """The scene's optimized poses as COLMAP fitted them, with the optimized intrinsics (PIVOT v1)."""
+
+
 @dataclass(frozen=True)
 class ExportCondition:
     """Pose and intrinsics sources of an export, and the policy for frames lacking a pose source."""
@@ -51,6 +64,25 @@ class ExportCondition:
     """Pose condition of the evaluation frames (seen and unseen); None = the same as `poses`."""
     unregistered: UnregisteredPolicy = UnregisteredPolicy.DROP
     """A frame lacking an asked-for source is dropped, or takes the measured pose for that part."""
+    pose_fit: PoseFit = PoseFit.REUSED
+    """Optimized poses with non-optimized intrinsics: the scene's own (reused) or refit with them (matched)."""
+    eval_intrinsics: IntrinsicsSource | None = None
+    """Intrinsics source of the evaluation cameras; None = `intrinsics` (with `eval_aligned`, the reference
+    camera is a pose and intrinsics pair: TT with the true intrinsics, OO with the optimized ones)."""
+    eval_aligned: bool = False
+    """Map the evaluation poses by the similarity (`geometry.camera_alignment`) that takes the training frames' camera
+    centres under `eval_poses` onto theirs under `poses`, fitted on training frames only: evaluation at a
+    reference pose source, in the frame a model trained on `poses` lives in. Needs `eval_poses`."""
+
+    def __post_init__(self) -> None:
+        if self.eval_aligned and self.eval_poses is None:
+            raise ValueError("eval_aligned needs eval_poses (the pose condition to align onto the training poses)")
+
+    @property
+    def refits_poses(self) -> bool:
+        """Whether the export uses optimized poses refit with its intrinsics (`PoseFit.MATCHED`)."""
+        uses_optimized = PoseSource.OPTIMIZED in self.poses.sources | self.eval_pose_condition.sources
+        return self.pose_fit is PoseFit.MATCHED and self.intrinsics is not IntrinsicsSource.OPTIMIZED and uses_optimized
 
     @classmethod
     def parse(
@@ -83,12 +115,21 @@ class ExportCondition:
         return self.poses if self.eval_poses is None else self.eval_poses
 
     @property
+    def eval_intrinsics_source(self) -> IntrinsicsSource:
+        return self.intrinsics if self.eval_intrinsics is None else self.eval_intrinsics
+
+    @property
     def code(self) -> str:
         """A short label, e.g. `OM/optimized` or `MM+eval:OO/calibrated`."""
         poses = self.poses.code
-        if self.eval_pose_condition != self.poses:
-            poses += f"+eval:{self.eval_pose_condition.code}"
-        return f"{poses}/{self.intrinsics.value}"
+        if self.eval_pose_condition != self.poses or self.eval_aligned:
+            poses += f"+eval:{self.eval_pose_condition.code}" + ("@aligned" if self.eval_aligned else "")
+        if self.refits_poses:
+            poses += "+refit"
+        intrinsics = self.intrinsics.value
+        if self.eval_intrinsics_source is not self.intrinsics:
+            intrinsics += f"+eval:{self.eval_intrinsics_source.value}"
+        return f"{poses}/{intrinsics}"
 
     def as_dict(self) -> dict[str, Any]:
         def pose_dict(condition: PoseCondition) -> dict[str, str]:
@@ -103,7 +144,11 @@ class ExportCondition:
             "train_poses": pose_dict(self.poses),
             "eval_poses": pose_dict(self.eval_pose_condition),
             "intrinsics": self.intrinsics.value,
+            "eval_intrinsics": self.eval_intrinsics_source.value,
             "unregistered": self.unregistered.value,
+            "pose_fit": self.pose_fit.value,
+            "optimized_poses_refit": self.refits_poses,
+            "eval_aligned": self.eval_aligned,
         }
 
 

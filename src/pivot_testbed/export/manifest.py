@@ -3,7 +3,9 @@
 The full condition, the roles and how they were chosen, the split settings (holdout, seed, max frames),
 per-trajectory counts (train / seen / unseen / dropped / skipped / fallback), one record per frame of the
 training and evaluation trajectories (split, pose sources actually used, fallback, image paths), the
-normalization, the scene's name and the SHA-256 of its scene.json, and the package version.
+normalization, the scene's name and the SHA-256 of its scene.json, the package version, and, where they
+apply, the pose refit that gave the optimized poses (`pose_refit`) and the similarity that brought the
+evaluation poses into the training poses' frame (`eval_alignment`).
 """
 
 from __future__ import annotations
@@ -71,6 +73,7 @@ def manifest_document(
     points: Mapping[str, Any] | None,
     camera_models: CameraModelPlan | None,
     files: Mapping[str, str],
+    pose_refit: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Assemble the manifest; `images` counts how the image files were placed (linked, copied, written)."""
     counts = plan.counts()
@@ -99,11 +102,17 @@ def manifest_document(
             name: {"model": i.model.value, "params": list(i.params), "width": i.width, "height": i.height}
             for name, i in plan.intrinsics.items()
         },
+        "eval_intrinsics": {
+            name: {"source": i.source.value, "model": i.model.value, "params": list(i.params)}
+            for name, i in plan.eval_intrinsics.items()
+        },
         "images": {"downscales": list(options.downscales), **images},
         "points": points,
         "comparison": COMPARISON,
         "files": dict(files),
         "frames": frame_records(plan, {f.id: f for f in frames}),
+        "pose_refit": None if pose_refit is None else dict(pose_refit),
+        "eval_alignment": None if plan.eval_alignment is None else plan.eval_alignment.as_dict(),
     }
     if options.format is ExportFormat.NERFSTUDIO:
         document["nerfstudio"] = {

@@ -13,6 +13,11 @@ Frames are drawn over the *usable* frames of a trajectory (those with a pose und
 trajectory by one permutation that depends only on the seed and the trajectory's name, and holds out the
 first ones of that ranking that are usable, so two conditions with almost the same usable frames hold out
 almost the same frames.
+
+With `eval_aligned`, the evaluation poses (e.g. the true ones) are then mapped into the training poses' frame
+(e.g. the measured ones) by one similarity fitted on the training frames alone (`EvalAlignment`): a model
+trained on the condition's poses lives in their frame, and the reference poses must be asked for there; no
+evaluation frame takes part in the fit, so nothing of what is scored leaks into it.
 """
 
 from __future__ import annotations
@@ -20,13 +25,15 @@ from __future__ import annotations
 import math
 import zlib
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
 
 import numpy as np
 
 from pivot_testbed.export.condition import ExportCondition, Roles
+from pivot_testbed.geometry.alignment import Similarity
+from pivot_testbed.geometry.camera_alignment import align_centres
 from pivot_testbed.scene.conditions import ChosenPose, PoseCondition, select_pose
 from pivot_testbed.scene.enums import AltitudeBand, CameraDirection, MotionType
 from pivot_testbed.scene.model import Frame, Intrinsics, Scene, Trajectory
@@ -177,12 +184,46 @@ class TrajectoryCounts:
 
 
 @dataclass(frozen=True)
+class EvalAlignment:
+    """The similarity `train_from_eval` (scene ENU, metres) applied to every evaluation pose, and its fit."""
+
+    train_from_eval: Similarity
+    frames: int
+    """Training frames the fit used (those with both the training and the evaluation pose sources)."""
+    rmse_m: float
+    """RMS distance of the mapped training centres from their training-condition centres (metres)."""
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "fitted_on": "training frames only: their evaluation-condition camera centres onto their "
+            "training-condition ones (Umeyama's rotation, the symmetric scale of geometry.camera_alignment); "
+            "orientations follow the similarity's rotation",
+            "scale": self.train_from_eval.scale,
+            "rotation": self.train_from_eval.rotation.tolist(),
+            "translation_m": self.train_from_eval.translation.tolist(),
+            "frames": self.frames,
+            "rmse_m": self.rmse_m,
+        }
+
+
+@dataclass(frozen=True)
 class SplitPlan:
     roles: ResolvedRoles
     frames: tuple[PlannedFrame, ...]
     """Every frame of the training and evaluation trajectories, in scene order."""
     intrinsics: dict[str, Intrinsics]
     """The condition's intrinsics of each training and evaluation trajectory."""
+    eval_intrinsics: dict[str, Intrinsics] = field(default_factory=dict)
+    """The evaluation cameras' intrinsics of each trajectory where they differ from `intrinsics`."""
+    eval_alignment: EvalAlignment | None = None
+    """How the evaluation poses were brought into the training poses' frame (`eval_aligned`), else None."""
+
+    def intrinsics_of(self, planned: PlannedFrame) -> Intrinsics:
+        """The intrinsics a frame is exported with: the evaluation cameras' for a seen or unseen frame."""
+        name = planned.frame.trajectory_name
+        if planned.split.is_eval and name in self.eval_intrinsics:
+            return self.eval_intrinsics[name]
+        return self.intrinsics[name]
 
     @property
     def exported(self) -> tuple[PlannedFrame, ...]:
@@ -211,14 +252,15 @@ def _check_sources(scene: Scene, condition: ExportCondition, roles: ResolvedRole
             f"pose condition {condition.poses.code}/{condition.eval_pose_condition.code} needs {', '.join(missing)} "
             f"poses, which scene {scene.name!r} lacks (it has: {have})"
         )
-    lacking = []
-    for name in (*roles.train, *roles.eval):
-        trajectory = scene.trajectory(name)
-        if condition.intrinsics not in trajectory.intrinsics:
-            have = ", ".join(sorted(s.value for s in trajectory.intrinsics)) or "none"
-            lacking.append(f"{name} (it has: {have})")
-    if lacking:
-        raise ValueError(f"intrinsics source {condition.intrinsics.value!r} missing for {'; '.join(lacking)}")
+    for source in dict.fromkeys((condition.intrinsics, condition.eval_intrinsics_source)):
+        lacking = []
+        for name in (*roles.train, *roles.eval):
+            trajectory = scene.trajectory(name)
+            if source not in trajectory.intrinsics:
+                have = ", ".join(sorted(s.value for s in trajectory.intrinsics)) or "none"
+                lacking.append(f"{name} (it has: {have})")
+        if lacking:
+            raise ValueError(f"intrinsics source {source.value!r} missing for {'; '.join(lacking)}")
 
 
 def evenly_spaced(count: int, keep: int | None) -> list[int]:
@@ -282,6 +324,42 @@ def _eval_trajectory(trajectory: Trajectory, condition: ExportCondition, roles: 
     return planned
 
 
+MIN_ALIGNMENT_FRAMES = 3
+
+
+def _align_eval_poses(
+    scene: Scene, condition: ExportCondition, frames: list[PlannedFrame]
+) -> tuple[list[PlannedFrame], EvalAlignment]:
+    """`frames` with every evaluation pose mapped by the similarity fitted on the training frames (see module)."""
+    eval_condition = condition.eval_pose_condition
+    train_centres, eval_centres = [], []
+    for planned in frames:
+        if planned.split is not FrameSplit.TRAIN or planned.pose is None:
+            continue
+        reference = select_pose(planned.frame, eval_condition, condition.unregistered)
+        if reference is not None:
+            train_centres.append(planned.pose.world_from_cam[:3, 3])
+            eval_centres.append(reference.world_from_cam[:3, 3])
+    if len(train_centres) < MIN_ALIGNMENT_FRAMES:
+        raise ValueError(
+            f"scene {scene.name!r}: aligning the {eval_condition.code} evaluation poses onto the "
+            f"{condition.poses.code} training poses needs {MIN_ALIGNMENT_FRAMES} training frames with both, "
+            f"got {len(train_centres)}"
+        )
+    source, target = np.asarray(eval_centres), np.asarray(train_centres)
+    similarity = align_centres(source, target)
+    rmse = float(np.sqrt(np.mean(np.sum((similarity.apply_points(source) - target) ** 2, axis=1))))
+    aligned = []
+    for planned in frames:
+        pose = planned.pose
+        if planned.split.is_eval and pose is not None:
+            world_from_cam = similarity.apply_poses(pose.world_from_cam)
+            moved = ChosenPose(world_from_cam, pose.translation_source, pose.rotation_source)
+            planned = PlannedFrame(planned.frame, planned.split, moved, planned.condition)
+        aligned.append(planned)
+    return aligned, EvalAlignment(similarity, len(train_centres), rmse)
+
+
 def plan_split(scene: Scene, condition: ExportCondition, roles: Roles) -> SplitPlan:
     """Resolve the roles, check the scene has every source the condition needs, and split every frame.
 
@@ -296,12 +374,21 @@ def plan_split(scene: Scene, condition: ExportCondition, roles: Roles) -> SplitP
             frames += _train_trajectory(trajectory, condition, roles)
         elif trajectory.name in resolved.eval:
             frames += _eval_trajectory(trajectory, condition, roles)
+    alignment = None
+    if condition.eval_aligned and any(f.split is FrameSplit.TRAIN for f in frames):
+        frames, alignment = _align_eval_poses(scene, condition, frames)
     plan = SplitPlan(
         roles=resolved,
         frames=tuple(frames),
         intrinsics={
             name: scene.trajectory(name).intrinsics[condition.intrinsics] for name in (*resolved.train, *resolved.eval)
         },
+        eval_intrinsics={
+            name: scene.trajectory(name).intrinsics[condition.eval_intrinsics_source]
+            for name in (*resolved.train, *resolved.eval)
+            if condition.eval_intrinsics_source is not condition.intrinsics
+        },
+        eval_alignment=alignment,
     )
     if not any(f.split is FrameSplit.TRAIN for f in plan.frames):
         usable = ", ".join(

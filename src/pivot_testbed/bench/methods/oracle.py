@@ -11,9 +11,12 @@ true intrinsics it is the ceiling: what separates a noise-free render from the c
 capture's own noise and compression).
 
 Placement: a reconstruction trained on the condition's poses lives in their frame. `train` fits the
-similarity of the training cameras' centres in the export onto their true centres (Umeyama, with scale),
-which undoes the export's normalization and the SfM model's drift as a whole, as a reconstruction
-would; what stays is each camera's own error: its position off the fit, its rotation, its intrinsics.
+similarity of the training cameras' centres in the export onto their true centres, which undoes the export's
+normalization and the SfM model's drift as a whole, as a reconstruction would; what stays is each camera's own
+error: its position off the fit, its rotation, its intrinsics. The fit is `align_centres` (Umeyama's rotation,
+the symmetric scale): exactly the inverse of BM2's alignment of the reference evaluation cameras onto the
+training cameras, so the oracle scored at the reference cameras is the true view (Umeyama's own scale would
+leave them off by the measured poses' noise).
 
 It reads more than the export, which is what makes it an oracle: the export manifest names the scene
 (checked against its SHA-256), the scene's provenance names the capture folder (`pivot process` records
@@ -40,7 +43,8 @@ from pivot_testbed.bench.methods.training_views import read_model
 from pivot_testbed.export.condition import ExportFormat
 from pivot_testbed.export.layout import IMAGES, MANIFEST
 from pivot_testbed.fsutil import atomic_write_text
-from pivot_testbed.geometry.alignment import Similarity, umeyama
+from pivot_testbed.geometry.alignment import Similarity
+from pivot_testbed.geometry.camera_alignment import align_centres
 from pivot_testbed.geometry.geodesy import reexpress_poses
 from pivot_testbed.scene.io import load_scene, scene_file
 from pivot_testbed.scene.model import GeodeticOrigin, Scene
@@ -50,7 +54,7 @@ from pivot_testbed.synth.truth_in_scene import true_poses_in_scene
 from pivot_testbed.synth.world import make_world
 
 PLACEMENT_FILE = "oracle.json"
-IMPLEMENTATION_VERSION = 1
+IMPLEMENTATION_VERSION = 2
 """Bump when a change alters results, so earlier runs are not mistaken for current ones."""
 
 
@@ -168,7 +172,7 @@ def _place(
         export_centres.append(image.projection_center())
         true_centres.append(true_world_from_cam[ids[image.name]][:3, 3])
     source, target = np.asarray(export_centres), np.asarray(true_centres)
-    similarity = umeyama(source, target, with_scale=True)
+    similarity = align_centres(source, target)
     residual_m = np.linalg.norm(similarity.apply_points(source) - target, axis=1)
     generator = truth.document.get("generator", {})
     world = truth.document["world"]

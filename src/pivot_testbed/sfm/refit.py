@@ -1,0 +1,285 @@
+"""Camera poses refit with other intrinsics held fixed: matched (poses, intrinsics) pairs for BM3.
+
+Why: COLMAP fits the optimized poses together with the optimized intrinsics, and the two absorb each other's
+errors (with the principal point held at its calibrated value, for one, the rotations take up its error). The
+optimized poses with any other intrinsics (`calibrated`, `true`) are then a mismatched pair, and a benchmark of
+intrinsics that keeps them measures the pairing rather than the intrinsics. Here the scene's COLMAP model is
+refit with the other intrinsics held constant: every 3D point re-triangulated from its track with the new
+cameras, then a bundle adjustment of the poses and points (intrinsics constant), outlier observations
+filtered, and a second adjustment. The refit model's gauge is arbitrary; it is put back in the scene's ENU
+world by the similarity of its camera centres onto the optimized ones (Umeyama with scale, all registered
+frames), which keeps the geo-registration of the optimized model and changes no pose's shape.
+
+Where it runs: lazily, when an export asks for optimized poses with other intrinsics (`refit_scene_poses`),
+not as a stage of `pivot process`. The true intrinsics of a synthetic scene only arrive after processing
+(`attach_ground_truth`), and a refit stored in scene.json would change the scene's hash that every run
+fingerprint and the oracle check; the refit is instead a pure function of the COLMAP model and the
+intrinsics, cached under `$PIVOT_CACHE_DIR/pose-refit/` by the SHA-256 of both (and `REFIT_VERSION`), so a
+second export (another method, seed or benchmark) reuses it and a cut-off one simply computes it again.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pycolmap
+from numpy.typing import NDArray
+
+from pivot_testbed.fsutil import atomic_write_text
+from pivot_testbed.geometry.alignment import umeyama
+from pivot_testbed.geometry.frames import invert_pose
+from pivot_testbed.metrics.weights import cache_dir
+from pivot_testbed.scene.enums import IntrinsicsSource, PoseSource
+from pivot_testbed.scene.model import Intrinsics, Pose, Scene
+from pivot_testbed.scene.points import PointCloud, read_points_ply, write_points_ply
+
+REFIT_VERSION = 1
+"""Bump when a change alters refit poses (it keys every cache of them)."""
+MAX_REPROJECTION_ERROR_PX = 4.0
+"""Observations further than this from their point's projection after the first adjustment are dropped
+(COLMAP's mapper default)."""
+MIN_TRIANGULATION_ANGLE_DEG = 1.5
+"""Points seen under a smaller angle are dropped with them (COLMAP's mapper default)."""
+
+
+@dataclass(frozen=True)
+class RefitStats:
+    """What the refit did: reprojection errors (pixels) before and after, what was kept, how it was placed."""
+
+    reprojection_before_px: float
+    """Mean reprojection error of the optimized poses with the new intrinsics, points re-triangulated."""
+    reprojection_after_px: float
+    points: int
+    observations: int
+    placement_rmse_m: float
+    """RMS distance of the refit camera centres, once placed, from the optimized ones (metres)."""
+    seconds: float
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
+class RefitResult:
+    world_from_cam: dict[str, NDArray[np.float64]]
+    """Image name (below the image root) -> (4, 4) camera-to-world, OpenCV axes, in the model's world (placed on
+    the optimized camera centres)."""
+    points: PointCloud
+    """The adjusted points, in the same world."""
+    stats: RefitStats
+
+
+def _world_from_cam(image: Any) -> NDArray[np.float64]:
+    cam_from_world = np.eye(4)
+    cam_from_world[:3, :] = image.cam_from_world().matrix()
+    return invert_pose(cam_from_world)
+
+
+def _set_intrinsics(reconstruction: pycolmap.Reconstruction, intrinsics: Mapping[int, Intrinsics]) -> None:
+    missing = sorted(set(reconstruction.cameras) - set(intrinsics))
+    if missing:
+        raise ValueError(f"pose refit: no intrinsics given for COLMAP camera ids {missing}")
+    for camera_id, camera in reconstruction.cameras.items():
+        wanted = intrinsics[camera_id]
+        if camera.model.name != wanted.model.value or (camera.width, camera.height) != (wanted.width, wanted.height):
+            raise ValueError(
+                f"pose refit: COLMAP camera {camera_id} is {camera.model.name} {camera.width}x{camera.height}, the "
+                f"{wanted.source.value} intrinsics {wanted.model.value} {wanted.width}x{wanted.height}"
+            )
+        camera.params = np.asarray(wanted.params, dtype=np.float64)
+
+
+def _retriangulate(reconstruction: pycolmap.Reconstruction) -> None:
+    """Every point placed again from its track's rays (the new cameras, the current poses); points whose rays
+    give no solution are deleted."""
+    cams_from_world = {i: image.cam_from_world().matrix() for i, image in reconstruction.images.items()}
+    for point_id in list(reconstruction.points3D):
+        point = reconstruction.points3D[point_id]
+        poses, rays = [], []
+        for element in point.track.elements:
+            image = reconstruction.images[element.image_id]
+            camera = reconstruction.cameras[image.camera_id]
+            ray = camera.cam_ray_from_img(image.points2D[element.point2D_idx].xy)
+            if ray is not None:
+                poses.append(cams_from_world[element.image_id])
+                rays.append(ray)
+        xyz = pycolmap.triangulate_multi_view_point(poses, np.asarray(rays)) if len(rays) >= 2 else None
+        if xyz is None:
+            reconstruction.delete_point3D(point_id)
+        else:
+            point.xyz = np.asarray(xyz, dtype=np.float64).reshape(3)
+
+
+def _adjust(reconstruction: pycolmap.Reconstruction) -> None:
+    """Poses and points refined, every camera's intrinsics constant."""
+    options = pycolmap.BundleAdjustmentOptions()
+    options.refine_focal_length = False
+    options.refine_principal_point = False
+    options.refine_extra_params = False
+    options.print_summary = False
+    config = pycolmap.BundleAdjustmentConfig()
+    for image_id in reconstruction.reg_image_ids():
+        config.add_image(image_id)
+    for camera_id in reconstruction.cameras:
+        config.set_constant_cam_intrinsics(camera_id)
+    config.fix_gauge(pycolmap.BundleAdjustmentGauge.TWO_CAMS_FROM_WORLD)
+    summary = pycolmap.create_default_bundle_adjuster(options, config, reconstruction).solve()
+    if not summary.is_solution_usable():
+        raise ValueError(f"pose refit: the bundle adjustment failed ({summary.termination_type})")
+
+
+def refit_poses(model_dir: Path, intrinsics: Mapping[int, Intrinsics]) -> RefitResult:
+    """The poses of the COLMAP model at `model_dir` refit with `intrinsics` (COLMAP camera id -> intrinsics)
+    held constant, in the model's world (see the module docstring). The model on disk is not changed."""
+    start = time.perf_counter()
+    reconstruction = pycolmap.Reconstruction(str(model_dir))
+    images = [reconstruction.images[i] for i in reconstruction.reg_image_ids()]
+    if len(images) < 3:
+        raise ValueError(f"{model_dir}: pose refit needs at least 3 registered images, the model has {len(images)}")
+    optimized = {image.name: _world_from_cam(image) for image in images}
+    _set_intrinsics(reconstruction, intrinsics)
+    _retriangulate(reconstruction)
+    reconstruction.update_point_3d_errors()
+    before = float(reconstruction.compute_mean_reprojection_error())
+    _adjust(reconstruction)
+    pycolmap.ObservationManager(reconstruction).filter_all_points3D(
+        MAX_REPROJECTION_ERROR_PX, MIN_TRIANGULATION_ANGLE_DEG
+    )
+    _adjust(reconstruction)
+    reconstruction.update_point_3d_errors()
+    refit = {reconstruction.images[i].name: _world_from_cam(reconstruction.images[i]) for i in reconstruction.images}
+    points = list(reconstruction.points3D.values())
+    names = sorted(optimized)
+    source = np.array([refit[n][:3, 3] for n in names])
+    target = np.array([optimized[n][:3, 3] for n in names])
+    placement = umeyama(source, target, with_scale=True)
+    placed = placement.apply_poses(np.array([refit[n] for n in names]))
+    residual_m = np.linalg.norm(placed[:, :3, 3] - target, axis=1)
+    stats = RefitStats(
+        reprojection_before_px=before,
+        reprojection_after_px=float(reconstruction.compute_mean_reprojection_error()),
+        points=int(reconstruction.num_points3D()),
+        observations=int(reconstruction.compute_num_observations()),
+        placement_rmse_m=float(np.sqrt(np.mean(residual_m**2))),
+        seconds=time.perf_counter() - start,
+    )
+    cloud = PointCloud(
+        placement.apply_points(np.array([p.xyz for p in points], dtype=np.float64).reshape(-1, 3)),
+        np.array([p.color for p in points], dtype=np.uint8).reshape(-1, 3),
+    )
+    return RefitResult(dict(zip(names, placed, strict=True)), cloud, stats)
+
+
+@dataclass(frozen=True)
+class SceneRefit:
+    """A scene's optimized poses refit with one intrinsics source held fixed (see `refit_scene_poses`)."""
+
+    intrinsics: IntrinsicsSource
+    world_from_cam: dict[str, NDArray[np.float64]]
+    """Frame id -> (4, 4) `world_from_cam` in the scene's ENU world, every frame the model registered."""
+    points: PointCloud
+    """The refit points in the scene's ENU world (metres)."""
+    stats: RefitStats
+    cache_key: str
+    cached: bool
+    """Whether it was read from the cache rather than computed now."""
+
+    def record(self) -> dict[str, Any]:
+        """What an export manifest says about the poses it used."""
+        return {
+            "pose_source": f"optimized, refit with the {self.intrinsics.value} intrinsics held fixed",
+            "intrinsics": self.intrinsics.value,
+            "method": "points re-triangulated, bundle adjustment of poses and points with the intrinsics constant, "
+            f"observations over {MAX_REPROJECTION_ERROR_PX} px filtered, adjusted again; placed by the similarity "
+            "of the camera centres onto the optimized ones",
+            "refit_version": REFIT_VERSION,
+            "cache_key": self.cache_key,
+            "cached": self.cached,
+            "frames": len(self.world_from_cam),
+            **self.stats.as_dict(),
+        }
+
+
+def _image_name(image: str) -> str:
+    """A frame's image path (relative to the scene) -> its COLMAP image name (relative to `images/`)."""
+    return image.removeprefix("images/")
+
+
+def _cache_key(model_dir: Path, intrinsics: Mapping[int, Intrinsics]) -> str:
+    digest = hashlib.sha256(f"pose-refit {REFIT_VERSION}\n".encode())
+    for path in sorted(p for p in model_dir.iterdir() if p.is_file()):
+        digest.update(path.name.encode() + b"\0" + hashlib.sha256(path.read_bytes()).digest())
+    cameras = {str(i): c.model_dump(mode="json") for i, c in sorted(intrinsics.items())}
+    digest.update(json.dumps(cameras, sort_keys=True).encode())
+    return digest.hexdigest()
+
+
+def _camera_intrinsics(scene: Scene, model_dir: Path, source: IntrinsicsSource) -> dict[int, Intrinsics]:
+    """COLMAP camera id -> the `source` intrinsics of the trajectory whose images it holds."""
+    trajectory_of = {_image_name(f.image): f.trajectory_name for f in scene.frames()}
+    reconstruction = pycolmap.Reconstruction(str(model_dir))
+    out: dict[int, Intrinsics] = {}
+    for image in reconstruction.images.values():
+        name = trajectory_of.get(image.name)
+        if name is None:
+            raise ValueError(f"{model_dir}: image {image.name} is no frame of scene {scene.name!r}")
+        intrinsics = scene.trajectory(name).intrinsics.get(source)
+        if intrinsics is None:
+            raise ValueError(f"pose refit: trajectory {name} has no {source.value} intrinsics")
+        out[image.camera_id] = intrinsics
+    return out
+
+
+def refit_scene_poses(scene: Scene, scene_dir: Path, source: IntrinsicsSource, cache: Path | None = None) -> SceneRefit:
+    """The scene's optimized poses refit with its `source` intrinsics fixed, from its COLMAP model (cached in
+    `cache`, default `$PIVOT_CACHE_DIR/pose-refit`)."""
+    if source is IntrinsicsSource.OPTIMIZED:
+        raise ValueError("pose refit: the optimized poses already belong with the optimized intrinsics")
+    if scene.sfm_model is None or not (scene_dir / scene.sfm_model).is_dir():
+        where = "none recorded" if scene.sfm_model is None else f"{scene_dir / scene.sfm_model} is missing"
+        raise ValueError(
+            f"scene {scene.name!r}: optimized poses matched to the {source.value} intrinsics need its COLMAP model "
+            f'({where}); use the reused optimized poses instead (pose_fit = "reused")'
+        )
+    model_dir = scene_dir / scene.sfm_model
+    intrinsics = _camera_intrinsics(scene, model_dir, source)
+    key = _cache_key(model_dir, intrinsics)
+    folder = (cache or cache_dir() / "pose-refit") / key
+    id_of = {_image_name(f.image): f.id for f in scene.frames()}
+    poses_file, points_file = folder / "poses.json", folder / "points3D.ply"
+    if poses_file.is_file() and points_file.is_file():
+        document = json.loads(poses_file.read_text(encoding="utf-8"))
+        poses = {frame_id: np.asarray(m, dtype=np.float64) for frame_id, m in document["world_from_cam"].items()}
+        stats = RefitStats(**document["stats"])
+        return SceneRefit(source, poses, read_points_ply(points_file), stats, key, cached=True)
+    result = refit_poses(model_dir, intrinsics)
+    poses = {id_of[name]: pose for name, pose in result.world_from_cam.items()}
+    write_points_ply(points_file, result.points)  # first: the poses file is what marks the entry complete
+    document = {
+        "refit_version": REFIT_VERSION,
+        "intrinsics": source.value,
+        "world_from_cam": {frame_id: pose.tolist() for frame_id, pose in poses.items()},
+        "stats": result.stats.as_dict(),
+    }
+    atomic_write_text(poses_file, json.dumps(document) + "\n")
+    return SceneRefit(source, poses, result.points, result.stats, key, cached=False)
+
+
+def with_refit_poses(scene: Scene, refit: SceneRefit) -> Scene:
+    """A copy of `scene` whose optimized poses are the refit ones (every registered frame must have one)."""
+    out = scene.model_copy(deep=True)
+    for frame in out.frames():
+        if PoseSource.OPTIMIZED not in frame.poses:
+            continue
+        pose = refit.world_from_cam.get(frame.id)
+        if pose is None:
+            raise ValueError(f"pose refit: registered frame {frame.id} is not in the refit model")
+        frame.poses[PoseSource.OPTIMIZED] = Pose.from_matrix(pose)
+    return out
