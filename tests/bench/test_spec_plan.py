@@ -12,6 +12,7 @@ from pivot_testbed.bench.plan import resolve
 from pivot_testbed.bench.runner import SPEC_FILE, claim_run_root
 from pivot_testbed.bench.spec import load_spec, parse_method_option, parse_spec, preset_spec
 from pivot_testbed.cli.main import app
+from pivot_testbed.export.condition import PoseFit
 from pivot_testbed.scene.enums import IntrinsicsSource, PoseSource
 from pivot_testbed.scene.example import example_scene
 from pivot_testbed.scene.io import save_scene
@@ -20,8 +21,14 @@ from pivot_testbed.scene.io import save_scene
 def test_presets_follow_pivot_v1() -> None:
     spec = preset_spec()
     assert list(spec.benchmarks) == ["BM1", "BM2", "BM3"]
-    assert [c.poses for c in spec.benchmarks["BM2"].conditions] == ["OO", "OM", "MO", "MM", "TT"]
-    assert [c.intrinsics.value for c in spec.benchmarks["BM3"].conditions] == ["optimized", "calibrated", "true"]
+    bm2 = spec.benchmarks["BM2"].conditions
+    assert [c.poses for c in bm2 if not c.eval_at_reference] == ["OO", "OM", "MO", "MM", "TT"]
+    assert [c.label for c in bm2 if c.eval_at_reference] == [
+        "OO-evalref-optimized", "OM-evalref-optimized", "MO-evalref-optimized", "MM-evalref-optimized",
+    ]  # fmt: skip
+    bm3 = spec.benchmarks["BM3"].conditions
+    assert [c.intrinsics.value for c in bm3] == ["optimized", "calibrated", "true"]
+    assert all(c.pose_fit is PoseFit.MATCHED for c in bm3)  # matched pairs by default; "reused" is PIVOT v1's
     assert list(load_spec("BM2").benchmarks) == ["BM2"]
 
 
@@ -31,9 +38,13 @@ def test_resolution_on_a_scene_with_truth() -> None:
     bm1 = [r for r in resolved.runs if r.benchmark == "BM1"]
     assert bm1[0].train == ("orbit_inward_low", "orbit_inward_mid", "traversal_forward_low")
     assert bm1[0].eval == ("orbit_outward_low",)
-    assert [r.condition.label for r in resolved.runs if r.benchmark == "BM2"] == [
+    bm2 = [r for r in resolved.runs if r.benchmark == "BM2"]
+    assert [r.condition.label for r in bm2] == [
         "OO-optimized", "OM-optimized", "MO-optimized", "MM-optimized", "TT-true",
+        "OO-evalref-optimized", "OM-evalref-optimized", "MO-evalref-optimized", "MM-evalref-optimized",
     ]  # fmt: skip
+    assert {r.eval_reference for r in bm2} == {None, "TT-true"}  # a synthetic scene's reference: the true camera
+    assert {r.key["eval_condition"] for r in bm2 if r.eval_reference} == {"ref"}
     assert any("traversal_left_low" in note for note in resolved.notes)  # absent trajectories are said
 
 
@@ -48,6 +59,37 @@ def test_conditions_needing_absent_sources_are_dropped_and_said() -> None:
     assert ("BM2", "TT-true") not in labels and ("BM3", "OO-true") not in labels
     assert any("TT-true dropped: the scene has no true poses" in n for n in resolved.notes)
     assert any("OO-true dropped: the scene has no true intrinsics" in n for n in resolved.notes)
+
+
+def test_a_real_scene_is_evaluated_at_its_optimized_cameras_and_needs_a_model_for_matched_poses() -> None:
+    scene = example_scene(frames_per_trajectory=8)
+    for trajectory in scene.trajectories:
+        for frame in trajectory.frames:
+            frame.poses.pop(PoseSource.TRUE)
+    resolved = resolve(preset_spec(), scene, Path("unused"))
+    reference = [r for r in resolved.runs if r.condition.eval_at_reference]
+    labels = [r.condition.label for r in reference]
+    assert labels == ["OM-evalref-optimized", "MO-evalref-optimized", "MM-evalref-optimized"]
+    assert {r.eval_reference for r in reference} == {"OO-optimized"}
+    own = "BM2: condition OO-evalref-optimized dropped: the reference evaluation camera (OO-optimized) is its own"
+    assert own in resolved.notes
+    assert any(  # the example scene records no COLMAP model to refit from
+        n.startswith("BM3: condition OO-calibrated dropped: optimized poses matched to the calibrated intrinsics need")
+        for n in resolved.notes
+    )
+    reused = parse_spec(
+        'name = "v1"\n[benchmarks.BM3]\ntrain = ["orbit_inward_*"]\n'
+        'conditions = [{ poses = "OO", intrinsics = "calibrated", pose_fit = "reused" }]\n',
+        "v1.toml",
+    )
+    [run] = resolve(reused, scene, Path("unused")).runs
+    assert run.condition.label == "OO-reused-calibrated" and run.key["pose_fit"] == "reused"
+    with pytest.raises(ValueError, match="eval_at_reference is BM2's view of a pose condition"):
+        parse_spec(
+            'name = "x"\n[benchmarks.B]\ntrain = ["a"]\nconditions = [{ poses = "OO", intrinsics = "true", '
+            "eval_at_reference = true }]\n",
+            "x.toml",
+        )
 
 
 def test_the_oracle_runs_on_synthetic_scenes_only_and_is_dropped_elsewhere_with_a_note() -> None:

@@ -29,6 +29,9 @@ class RunPlan:
     spec: BenchmarkSpec
     method_options: dict[str, Any] = field(default_factory=dict)
     """The spec's options for this method (its factory's keyword arguments)."""
+    eval_reference: str | None = None
+    """With `eval_at_reference`: the scene's reference evaluation camera (`TT-true` where the scene has true
+    poses, else `OO-optimized`), its poses aligned onto the training poses; its rows say `eval_condition = "ref"`."""
 
     @property
     def relative_dir(self) -> Path:
@@ -36,14 +39,18 @@ class RunPlan:
 
     @property
     def key(self) -> dict[str, object]:
+        evaluated = "ref" if self.eval_reference else self.condition.eval_poses or self.condition.poses
         return {
             "benchmark": self.benchmark,
             "scene": self.scene_name,
             "method": self.method,
             "condition": self.condition.poses,
-            "eval_condition": self.condition.eval_poses or self.condition.poses,
+            "eval_condition": evaluated,
             "intrinsics": self.condition.intrinsics.value,
             "seed": self.seed,
+            "label": self.condition.label,
+            "eval_reference": self.eval_reference,
+            "pose_fit": "reused" if self.condition.reuses_poses else "matched",
         }
 
 
@@ -77,8 +84,26 @@ def _check_named(spec: Spec, family: str, benchmark: BenchmarkSpec, scene: Scene
         )
 
 
+def reference_eval_camera(scene: Scene) -> str:
+    """The evaluation camera BM2 scores every condition at besides its own, as `<poses>-<intrinsics>`: the true
+    camera on a synthetic scene (`TT-true`), else the best estimate of it (`OO-optimized`, fitted together)."""
+    return "TT-true" if PoseSource.TRUE in scene.pose_sources() else "OO-optimized"
+
+
+def split_camera(camera: str) -> tuple[str, IntrinsicsSource]:
+    """`TT-true` -> ("TT", IntrinsicsSource.TRUE)."""
+    poses, _, intrinsics = camera.partition("-")
+    return poses, IntrinsicsSource(intrinsics)
+
+
 def _missing_source(scene: Scene, condition: ConditionSpec, train: list[str]) -> str | None:
     sources = scene.pose_sources()
+    if condition.eval_at_reference:
+        reference, reference_intrinsics = split_camera(reference_eval_camera(scene))
+        if (condition.poses, condition.intrinsics) == (reference, reference_intrinsics):
+            return f"the reference evaluation camera ({reference}-{reference_intrinsics.value}) is its own"
+        if reference_intrinsics not in scene.intrinsics_sources():
+            return f"the scene has no {reference_intrinsics.value} intrinsics to evaluate with"
     for code in filter(None, (condition.poses, condition.eval_poses)):
         for source in PoseCondition.parse(code).sources:
             if source not in sources:
@@ -92,6 +117,11 @@ def _missing_source(scene: Scene, condition: ConditionSpec, train: list[str]) ->
         f.registered for t in train for f in scene.trajectory(t).frames
     ):
         return "no training frame is registered"
+    if condition.fits_poses_to_intrinsics and not condition.reuses_poses and scene.sfm_model is None:
+        return (
+            f"optimized poses matched to the {condition.intrinsics.value} intrinsics need the scene's COLMAP model, "
+            'which it does not record (pose_fit = "reused" pairs them with the optimized poses as they are)'
+        )
     return None
 
 
@@ -138,6 +168,7 @@ def resolve(spec: Spec, scene: Scene, scene_dir: Path, methods: list[str] | None
                             tuple(evaluated),
                             benchmark,
                             spec.method_options.get(method, {}),
+                            reference_eval_camera(scene) if condition.eval_at_reference else None,
                         )
                     )
     return ResolvedBenchmark(runs, notes)

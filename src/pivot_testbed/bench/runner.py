@@ -27,7 +27,7 @@ from pivot_testbed import __version__
 from pivot_testbed.bench.evaluate import FrameScore, score_renders
 from pivot_testbed.bench.methods.protocol import Method, read_eval_cameras
 from pivot_testbed.bench.methods.registry import method_by_name
-from pivot_testbed.bench.plan import RunPlan
+from pivot_testbed.bench.plan import RunPlan, split_camera
 from pivot_testbed.bench.results import COLUMNS, DONE_FILE, MANIFEST_FILE, RESULTS_FILE, write_table
 from pivot_testbed.bench.spec import Spec
 from pivot_testbed.distance.chamfer import ChamferParams, PoseSet, Variant, nearest_mean_distances
@@ -94,13 +94,19 @@ def is_finished(folder: Path, expected: str) -> bool:
 
 def export_options(plan: RunPlan, method: Method) -> ExportOptions:
     condition = plan.condition
+    evaluated, eval_intrinsics = condition.eval_poses, None
+    if plan.eval_reference is not None:
+        evaluated, eval_intrinsics = split_camera(plan.eval_reference)
     return ExportOptions(
         format=method.export_format,
         condition=ExportCondition(
             poses=PoseCondition.parse(condition.poses),
             intrinsics=condition.intrinsics,
-            eval_poses=None if condition.eval_poses is None else PoseCondition.parse(condition.eval_poses),
+            eval_poses=None if evaluated is None else PoseCondition.parse(evaluated),
             unregistered=plan.spec.unregistered,
+            pose_fit=condition.pose_fit,
+            eval_intrinsics=eval_intrinsics,
+            eval_aligned=plan.eval_reference is not None,
         ),
         roles=Roles(
             train=plan.train,
@@ -151,7 +157,13 @@ def results_table(plan: RunPlan, scores: Sequence[FrameScore], distances: dict[s
         }
         for s in scores
     ]
-    return pd.DataFrame(rows, columns=COLUMNS)
+    return pd.DataFrame(rows, columns=[*COLUMNS, *RUN_COLUMNS])
+
+
+RUN_COLUMNS = ["label", "eval_reference", "pose_fit"]
+"""Columns beside `results.COLUMNS`: the condition's label (`ConditionSpec.label`), the reference evaluation poses
+of an `eval_at_reference` row (its `eval_condition` is "ref"), and whether optimized poses were refit with the
+intrinsics (`matched`) or reused."""
 
 
 def run_one(plan: RunPlan, run_root: Path, normalization: Normalization, metric_settings: MetricSettings) -> RunOutcome:
@@ -199,6 +211,8 @@ def run_one(plan: RunPlan, run_root: Path, normalization: Normalization, metric_
         "chamfer": params.as_dict() | {"pose_source": "as the condition chose, in the scene's ENU world"},
         "normalization": normalization.as_dict(),
         "export_counts": {k: v.as_dict() for k, v in export.plan.counts().items()},
+        "pose_refit": export.manifest["pose_refit"],
+        "eval_alignment": export.manifest["eval_alignment"],
         "timings": timings | {"total_s": time.perf_counter() - start},
     }
     atomic_write_text(folder / MANIFEST_FILE, json.dumps(manifest, indent=1, default=str) + "\n")

@@ -7,8 +7,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from pivot_testbed.export.condition import PoseFit
 from pivot_testbed.scene.conditions import PoseCondition
 from pivot_testbed.scene.enums import IntrinsicsSource, UnregisteredPolicy
 from pivot_testbed.scene.io import format_validation_error
@@ -27,16 +28,46 @@ class ConditionSpec(_Model):
     intrinsics: IntrinsicsSource = IntrinsicsSource.OPTIMIZED
     eval_poses: str | None = None
     """Pose condition of the evaluation cameras when it differs from training's (default: the same)."""
+    eval_at_reference: bool = False
+    """BM2's decoupled view: score at the reference evaluation cameras (TT poses with the true intrinsics on a
+    synthetic scene, OO with the optimized ones on a real one), their poses brought into the training poses' frame
+    by the similarity fitted on the training cameras alone (label `<poses>-evalref-<intrinsics>`). The paper's
+    number is the condition at its own poses (the default)."""
+    pose_fit: PoseFit = PoseFit.MATCHED
+    """Optimized poses with intrinsics other than the optimized ones: `matched` (refit with those intrinsics held
+    fixed, the default) or `reused` (the scene's optimized poses, as PIVOT v1 does; label `<poses>-reused-...`)."""
 
     @field_validator("poses", "eval_poses")
     @classmethod
     def _condition(cls, value: str | None) -> str | None:
         return None if value is None else PoseCondition.parse(value).code
 
+    @model_validator(mode="after")
+    def _one_evaluation(self) -> ConditionSpec:
+        if self.eval_at_reference and self.eval_poses is not None:
+            raise ValueError("give eval_poses or eval_at_reference = true, not both")
+        if self.eval_at_reference and self.intrinsics is not IntrinsicsSource.OPTIMIZED:
+            raise ValueError(
+                f"eval_at_reference is BM2's view of a pose condition: it needs intrinsics = optimized, got "
+                f"{self.intrinsics.value!r}"
+            )
+        return self
+
+    @property
+    def fits_poses_to_intrinsics(self) -> bool:
+        """Whether `pose_fit` matters: optimized poses go with intrinsics other than the optimized ones."""
+        return self.intrinsics is not IntrinsicsSource.OPTIMIZED and "O" in self.poses + (self.eval_poses or "")
+
+    @property
+    def reuses_poses(self) -> bool:
+        """Whether optimized poses are paired with intrinsics they were not fitted with (`pose_fit = "reused"`)."""
+        return self.pose_fit is PoseFit.REUSED and self.fits_poses_to_intrinsics
+
     @property
     def label(self) -> str:
-        suffix = f"-eval{self.eval_poses}" if self.eval_poses else ""
-        return f"{self.poses}{suffix}-{self.intrinsics.value}"
+        suffix = f"-eval{self.eval_poses}" if self.eval_poses else "-evalref" if self.eval_at_reference else ""
+        reused = "-reused" if self.reuses_poses else ""
+        return f"{self.poses}{suffix}{reused}-{self.intrinsics.value}"
 
 
 class BenchmarkSpec(_Model):
