@@ -39,6 +39,10 @@ class ProcessConfig:
     default_horizontal_accuracy_m: float = 1.5
     """1-sigma GPS accuracy assumed when the files state none (consumer drone)."""
     default_vertical_accuracy_m: float = 3.0
+    takeoff_height_m: float | None = None
+    """Read every frame's height as its relative altitude (above take-off) plus this take-off height (m,
+    ellipsoidal), absolute altitudes ignored: for a capture in which some trajectories have only a relative
+    altitude (without it, such a capture mixing them is an error naming the trajectories)."""
     frame_sanity_sigmas: float = 5.0
     """SfM is rejected when the median measured-to-optimized distance exceeds this many GPS sigmas."""
     utc_offset_hours: float = 0.0
@@ -59,4 +63,6 @@ class ProcessConfig:
         out["matching"] = self.matching.value
         out["georegistration"] = None if self.georegistration is None else self.georegistration.as_dict()
         out["calibration_files"] = {k: str(v) for k, v in self.calibration_files.items()}
+        if self.takeoff_height_m is None:  # as before the setting existed: scenes processed then still resume
+            del out["takeoff_height_m"]
         return out

@@ -21,7 +21,7 @@ from pivot_testbed.capture.adapter import AdapterOptions, CapturedFrame, adapter
 from pivot_testbed.capture.video import decode_frames, select_video_frames
 from pivot_testbed.fsutil import atomic_write_bytes
 from pivot_testbed.process.config import ProcessConfig
-from pivot_testbed.process.measured import measured_poses, origin_from_reading
+from pivot_testbed.process.measured import check_altitudes, measured_poses, origin_from_reading
 from pivot_testbed.process.raw_capture import RawCapture, RawTrajectory, load_calibration
 from pivot_testbed.scene.enums import CaptureMode, IntrinsicsSource
 from pivot_testbed.scene.model import Frame, GeodeticOrigin, Scene, Trajectory
@@ -73,6 +73,7 @@ def _select(
         config.yaw_source,
         config.default_horizontal_accuracy_m,
         config.default_vertical_accuracy_m,
+        config.takeoff_height_m,
     )
     world_from_cam = np.array([p.matrix for p in poses])
     keep = select_video_frames(
@@ -136,8 +137,9 @@ def run_frames_stage(
         listing = ", ".join(str(p.relative_to(raw.root)) for p in unknown)
         warnings.append(f"{len(unknown)} file(s) not recognised and ignored: {listing}")
 
+    check_altitudes([(t.name, [f.raw for f in captured]) for t, captured in read], config.takeoff_height_m)
     first = read[0][1][0]
-    origin = origin_from_reading(first.raw, f"{read[0][0].name}: {first.source.name}")
+    origin = origin_from_reading(first.raw, f"{read[0][0].name}: {first.source.name}", config.takeoff_height_m)
     trajectories = []
     for trajectory, captured in read:
         chosen = _select(trajectory, captured, origin, config)

@@ -3,8 +3,13 @@
 Position: WGS84 latitude/longitude and the device's absolute altitude, taken as the ellipsoidal
 height (DJI's `AbsoluteAltitude` is the aircraft's own estimate, often barometric; without a geoid
 model this is the honest reading), or, when only a relative altitude exists, that relative altitude
-(the world is then relative to take-off). Orientation: DJI gimbal pitch and roll with the gimbal or
-flight yaw (`yaw_source`). Covariance: diagonal from the stated accuracy, else the device default.
+(the world is then relative to take-off). The two cannot be mixed in one scene: absolute heights are
+above the device's datum (tens or hundreds of metres), relative ones above each flight's take-off, so a
+capture in which some trajectories have an absolute altitude and others only a relative one is an error
+naming them (`check_altitudes`), unless a take-off height is stated (`takeoff_height_m`): then every
+frame's height is its relative altitude plus that height, for all trajectories alike. Orientation: DJI
+gimbal pitch and roll with the gimbal or flight yaw (`yaw_source`). Covariance: diagonal from the stated
+accuracy, else the device default.
 """
 
 from __future__ import annotations
@@ -18,8 +23,17 @@ from pivot_testbed.geometry.geodesy import enu_from_geodetic
 from pivot_testbed.scene.enums import YawSource
 from pivot_testbed.scene.model import GeodeticOrigin, Pose, RawReadings
 
+TAKEOFF_OPTION = "takeoff_height_m"
+"""The setting (`ProcessConfig.takeoff_height_m`) that reads every trajectory's relative altitude above it."""
 
-def reading_height_m(raw: RawReadings, where: str) -> float:
+
+def reading_height_m(raw: RawReadings, where: str, takeoff_height_m: float | None = None) -> float:
+    """The reading's height (m): its absolute altitude, else its relative one; with `takeoff_height_m`, always
+    its relative altitude plus that take-off height."""
+    if takeoff_height_m is not None:
+        if raw.relative_altitude_m is None:
+            raise ValueError(f"{where}: no relative altitude, which {TAKEOFF_OPTION} adds the take-off height to")
+        return takeoff_height_m + raw.relative_altitude_m
     if raw.absolute_altitude_m is not None:
         return raw.absolute_altitude_m
     if raw.relative_altitude_m is not None:
@@ -27,11 +41,39 @@ def reading_height_m(raw: RawReadings, where: str) -> float:
     raise ValueError(f"{where}: no altitude (neither absolute nor relative)")
 
 
-def origin_from_reading(raw: RawReadings, where: str) -> GeodeticOrigin:
+def check_altitudes(trajectories: Sequence[tuple[str, Sequence[RawReadings]]], takeoff_height_m: float | None) -> None:
+    """Raise ValueError when the trajectories' heights would not share one datum (see the module docstring):
+    some frames with an absolute altitude and others with only a relative one, in one trajectory or across
+    trajectories, and no take-off height stated. The message names the trajectories of each kind."""
+    if takeoff_height_m is not None:
+        return
+    absolute: list[str] = []
+    relative: list[str] = []
+    for name, readings in trajectories:
+        without_absolute = sum(r.absolute_altitude_m is None for r in readings)
+        if 0 < without_absolute < len(readings):
+            raise ValueError(
+                f"trajectory {name}: {without_absolute} of its {len(readings)} frames have no absolute altitude, the "
+                f"others have one; heights of two datums cannot be mixed. Set {TAKEOFF_OPTION} to use the relative "
+                "altitude plus that take-off height (m) for every frame"
+            )
+        (relative if without_absolute else absolute).append(name)
+    if absolute and relative:
+        raise ValueError(
+            f"altitudes cannot be mixed: {', '.join(absolute)} have absolute altitudes, {', '.join(relative)} only "
+            f"relative ones (above each flight's take-off), so their heights would differ by the take-off's own. "
+            f"Set {TAKEOFF_OPTION} (the take-off point's height, m) to use the relative altitude plus that height "
+            "for every trajectory"
+        )
+
+
+def origin_from_reading(raw: RawReadings, where: str, takeoff_height_m: float | None = None) -> GeodeticOrigin:
     if raw.latitude_deg is None or raw.longitude_deg is None:
         raise ValueError(f"{where}: no position, cannot place the scene origin there")
     return GeodeticOrigin(
-        latitude_deg=raw.latitude_deg, longitude_deg=raw.longitude_deg, height_m=reading_height_m(raw, where)
+        latitude_deg=raw.latitude_deg,
+        longitude_deg=raw.longitude_deg,
+        height_m=reading_height_m(raw, where, takeoff_height_m),
     )
 
 
@@ -51,8 +93,10 @@ def measured_poses(
     yaw_source: YawSource,
     default_horizontal_accuracy_m: float,
     default_vertical_accuracy_m: float,
+    takeoff_height_m: float | None = None,
 ) -> list[Pose]:
-    """One measured pose per reading; `names` (frame ids or files) name the reading in errors."""
+    """One measured pose per reading; `names` (frame ids or files) name the reading in errors; heights as
+    `reading_height_m` reads them."""
     if not readings:
         return []
     for raw, where in zip(readings, names, strict=True):
@@ -60,7 +104,7 @@ def measured_poses(
             raise ValueError(f"{where}: no position reading")
     latitudes = np.array([r.latitude_deg for r in readings], dtype=np.float64)
     longitudes = np.array([r.longitude_deg for r in readings], dtype=np.float64)
-    heights = np.array([reading_height_m(r, w) for r, w in zip(readings, names, strict=True)])
+    heights = np.array([reading_height_m(r, w, takeoff_height_m) for r, w in zip(readings, names, strict=True)])
     positions_m = enu_from_geodetic(latitudes, longitudes, heights, origin)
     attitude = np.array([_attitude_deg(r, yaw_source, w) for r, w in zip(readings, names, strict=True)])
     poses = measured_world_from_cam(positions_m, attitude[:, 0], attitude[:, 1], attitude[:, 2])

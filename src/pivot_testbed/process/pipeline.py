@@ -129,6 +129,7 @@ def _measured_stage(scene: Scene, config: ProcessConfig) -> Scene:
             config.yaw_source,
             config.default_horizontal_accuracy_m,
             config.default_vertical_accuracy_m,
+            config.takeoff_height_m,
         )
         for frame, pose in zip(trajectory.frames, poses, strict=True):
             frame.poses[PoseSource.MEASURED] = pose
