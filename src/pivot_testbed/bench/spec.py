@@ -32,7 +32,9 @@ class ConditionSpec(_Model):
     """BM2's decoupled view: score at the reference evaluation cameras (TT poses with the true intrinsics on a
     synthetic scene, OO with the optimized ones on a real one), their poses brought into the training poses' frame
     by the similarity fitted on the training cameras alone (label `<poses>-evalref-<intrinsics>`). The paper's
-    number is the condition at its own poses (the default)."""
+    number is the condition at its own poses (the default). The benchmark refines no evaluation pose; a method
+    that can refine poses photometrically does so under its own option, which its settings record (and so the
+    run's manifest and fingerprint), e.g. nerfacto's `camera_optimizer` (training cameras only)."""
     pose_fit: PoseFit = PoseFit.MATCHED
     """Optimized poses with intrinsics other than the optimized ones: `matched` (refit with those intrinsics held
     fixed, the default) or `reused` (the scene's optimized poses, as PIVOT v1 does; label `<poses>-reused-...`)."""
