@@ -24,13 +24,16 @@ import numpy as np
 import torch
 
 from pivot_testbed.bench.methods.gsplat._projection import ALPHA_THRESHOLD
-from pivot_testbed.bench.methods.gsplat._tiles_kernel import TILE_PX, composite_backward, composite_forward
+from pivot_testbed.bench.methods.gsplat._tiles_kernel import composite_backward, composite_forward
 
 MAX_ALPHA = 0.999
 """gsplat's clamp of a fragment's alpha."""
 
 LOG_MIN_TRANSMITTANCE = math.log(1e-4)
 """gsplat stops a pixel before the fragment that would bring its transmittance to 1e-4 or below."""
+
+TILE_PX = 16
+"""Tile side of the compiled backend's lists, as gsplat's (the result does not depend on it; 8 and 4 were no faster)."""
 
 DEFAULT_FRAGMENT_BUDGET = 1 << 20
 """Fragments per band (about 150 bytes each at the peak of the backward pass)."""
@@ -284,14 +287,14 @@ class _Tiles:
 
     tile_start: torch.Tensor  # [n_tiles + 1] int64
     entries: torch.Tensor  # [n_entries] int64 index into the plan's pairs
-    boxes: torch.Tensor  # [V, 4] int64 x0, x1, y0, y1 (tall rows)
+    entry_boxes: torch.Tensor  # [n_entries, 4] int64 x0, x1, y0, y1 (tall rows) of each entry's pair
+    tile_px: int
     tiles_x: int
     tiles_y: int
     height: int
 
 
-def _make_tiles(plan: DrawPlan, height: int) -> _Tiles:
-    tile = TILE_PX
+def _make_tiles(plan: DrawPlan, height: int, tile: int = TILE_PX) -> _Tiles:
     tiles_x, tiles_y = -(-plan.width // tile), -(-height // tile)
     n_cameras = plan.n_pixels // (plan.width * height)
     local_y0, local_y1 = plan.y0 - plan.tall_offset_px, plan.y1 - plan.tall_offset_px
@@ -309,8 +312,9 @@ def _make_tiles(plan: DrawPlan, height: int) -> _Tiles:
     n_tiles = n_cameras * tiles_x * tiles_y
     tile_start = torch.zeros(n_tiles + 1, dtype=torch.int64)
     tile_start[1:] = torch.cumsum(torch.bincount(tile_ids, minlength=n_tiles), 0)
-    boxes = torch.stack([plan.x0, plan.x1, plan.y0, plan.y1], dim=-1).contiguous()
-    return _Tiles(tile_start, owner[order].contiguous(), boxes, tiles_x, tiles_y, height)
+    entries = owner[order].contiguous()
+    boxes = torch.stack([plan.x0, plan.x1, plan.y0, plan.y1], dim=-1)[entries].contiguous()
+    return _Tiles(tile_start, entries, boxes, tile, tiles_x, tiles_y, height)
 
 
 class _CompositeCompiled(torch.autograd.Function):
@@ -328,10 +332,10 @@ class _CompositeCompiled(torch.autograd.Function):
         height: int,
     ) -> tuple[torch.Tensor, torch.Tensor]:
         tiles = _make_tiles(plan, height)
-        gaussians, pair_colors = _kernel_inputs(plan, means2d, conics, opacities, colors)
+        gaussians, pair_colors = _kernel_inputs(plan, tiles, means2d, conics, opacities, colors)
         accumulated, transmittance, last = composite_forward(
-            tiles.tile_start.numpy(), tiles.entries.numpy(), tiles.boxes.numpy(), gaussians, pair_colors,
-            tiles.tiles_x, tiles.tiles_y, plan.width, height,
+            tiles.tile_start.numpy(), tiles.entries.numpy(), tiles.entry_boxes.numpy(), gaussians, pair_colors,
+            tiles.tile_px, tiles.tiles_x, tiles.tiles_y, plan.width, height,
         )  # fmt: skip
         ctx.plan, ctx.tiles, ctx.absgrad = plan, tiles, absgrad
         ctx.kernel_inputs = (gaussians, pair_colors, transmittance, last)
@@ -346,8 +350,8 @@ class _CompositeCompiled(torch.autograd.Function):
         tiles: _Tiles = ctx.tiles
         gaussians, pair_colors, transmittance, last = ctx.kernel_inputs
         entry_grads = composite_backward(
-            tiles.tile_start.numpy(), tiles.entries.numpy(), tiles.boxes.numpy(), gaussians, pair_colors,
-            tiles.tiles_x, tiles.tiles_y, plan.width, tiles.height, transmittance, last,
+            tiles.tile_start.numpy(), tiles.entries.numpy(), tiles.entry_boxes.numpy(), gaussians, pair_colors,
+            tiles.tile_px, tiles.tiles_x, tiles.tiles_y, plan.width, tiles.height, transmittance, last,
             grad_accumulated.detach().double().contiguous().numpy(), grad_alpha.detach().double().contiguous().numpy(),
         )  # fmt: skip
         pair_grads = torch.zeros(plan.pair_ids.numel(), entry_grads.shape[1], dtype=torch.float64)
@@ -367,14 +371,21 @@ class _CompositeCompiled(torch.autograd.Function):
 
 
 def _kernel_inputs(
-    plan: DrawPlan, means2d: torch.Tensor, conics: torch.Tensor, opacities: torch.Tensor, colors: torch.Tensor
+    plan: DrawPlan,
+    tiles: _Tiles,
+    means2d: torch.Tensor,
+    conics: torch.Tensor,
+    opacities: torch.Tensor,
+    colors: torch.Tensor,
 ) -> tuple[np.ndarray, np.ndarray]:
+    """Per entry (mean x, tall mean y, conic, opacity) [E, 6] and per pair colours [V, D], float64."""
     pair_means, pair_conics, pair_opacities, pair_colors = _gather(plan, means2d, conics, opacities, colors)
     tall_y = pair_means[:, 1:2].double() + plan.tall_offset_px[:, None].double()
     gaussians = torch.cat(
         [pair_means[:, :1].double(), tall_y, pair_conics.double(), pair_opacities[:, None].double()], 1
     )
-    return gaussians.detach().contiguous().numpy(), pair_colors.detach().double().contiguous().numpy()
+    entry_gaussians = gaussians.detach()[tiles.entries].contiguous()
+    return entry_gaussians.numpy(), pair_colors.detach().double().contiguous().numpy()
 
 
 BACKENDS = ("compiled", "torch")

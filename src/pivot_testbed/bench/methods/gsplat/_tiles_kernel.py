@@ -2,10 +2,13 @@
 
 The same fragments as the vectorized PyTorch form (a pixel sees the Gaussians whose box holds it, nearest
 first; alpha = min(0.999, o exp(-sigma)), skipped below 1/255, stopped before the transmittance reaches
-1e-4), visited the way gsplat's CUDA kernels visit them: 16x16 tiles, each with the list of Gaussians whose
-box touches it, every pixel walking that list and stopping at the cut-off, so fragments behind opaque
-surfaces cost nothing and nothing per fragment is stored. The backward pass walks each pixel's list back
-to front from its last drawn Gaussian, recovering the transmittance by division as gsplat does.
+1e-4), in tiles as gsplat's CUDA kernels do: each tile has the list of Gaussians whose box touches it, nearest
+first. Where gsplat's threads (one per pixel) each walk the whole list, here the list is walked once per
+tile and each Gaussian visits only the tile's pixels inside its box, which keep their own transmittance
+and stop at the cut-off; each pixel still sees its Gaussians in depth order, so the arithmetic is the
+per-pixel loop's, and fragments behind opaque surfaces cost a flag test. Nothing per fragment is stored.
+The backward pass walks the list back to front from the tile's last drawn Gaussian, each pixel recovering
+its transmittance by division from the final one, as gsplat does.
 
 Tiles run in parallel (`prange`); each (tile, Gaussian) entry accumulates its own gradient, which the
 caller sums per Gaussian in a fixed order, so results do not depend on how threads split the tiles.
@@ -21,31 +24,33 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-TILE_PX = 16
 _ALPHA_THRESHOLD = 1.0 / 255.0
 _MAX_ALPHA = 0.999
 _MIN_TRANSMITTANCE = 1e-4
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _tile_pixels(tile: int, tiles_x: int, tiles_y: int, width: int, height: int) -> tuple[int, int, int, int]:
+def _tile_pixels(
+    tile: int, tile_px: int, tiles_x: int, tiles_y: int, width: int, height: int
+) -> tuple[int, int, int, int]:
     """Columns [x0, x1) and rows [y0, y1) (tall image) of tile `tile` (camera-major, then row-major)."""
     camera = tile // (tiles_x * tiles_y)
     in_camera = tile - camera * tiles_x * tiles_y
     ty = in_camera // tiles_x
     tx = in_camera - ty * tiles_x
-    x0 = tx * TILE_PX
-    y0 = ty * TILE_PX
-    return x0, min(x0 + TILE_PX, width), camera * height + y0, camera * height + min(y0 + TILE_PX, height)
+    x0 = tx * tile_px
+    y0 = ty * tile_px
+    return x0, min(x0 + tile_px, width), camera * height + y0, camera * height + min(y0 + tile_px, height)
 
 
 @numba.njit(cache=True, nogil=True, parallel=True)
 def composite_forward(
     tile_start: NDArray[np.int64],
     entries: NDArray[np.int64],
-    boxes: NDArray[np.int64],
-    gaussians: NDArray[np.float64],
+    entry_boxes: NDArray[np.int64],
+    entry_gaussians: NDArray[np.float64],
     colors: NDArray[np.float64],
+    tile_px: int,
     tiles_x: int,
     tiles_y: int,
     width: int,
@@ -53,8 +58,9 @@ def composite_forward(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
     """Colour sums [P, D], final transmittance [P] and last drawn entry [P] (-1: none) of the tall image.
 
-    `entries` are indices into the pairs (nearest first within each tile's run `tile_start[t]:tile_start[t+1]`);
-    per pair, `boxes` [V, 4] = x0, x1, y0, y1 (tall rows) and `gaussians` [V, 6] = mean x, mean y (tall),
+    `entries` are indices into the pairs (nearest first within each tile's run `tile_start[t]:tile_start[t+1]`),
+    `colors` [V, D] per pair; per entry (copied in entry order, so that the walk reads them in sequence),
+    `entry_boxes` [E, 4] = x0, x1, y0, y1 (tall rows) and `entry_gaussians` [E, 6] = mean x, mean y (tall),
     conic xx, xy, yy, opacity.
     """
     n_tiles = len(tile_start) - 1
@@ -64,33 +70,50 @@ def composite_forward(
     transmittance_out = np.ones(n_pixels)
     last_out = np.full(n_pixels, -1, dtype=np.int64)
     for tile in numba.prange(n_tiles):
-        x_first, x_end, y_first, y_end = _tile_pixels(tile, tiles_x, tiles_y, width, height)
-        start, end = tile_start[tile], tile_start[tile + 1]
-        for y in range(y_first, y_end):
-            for x in range(x_first, x_end):
-                pixel = y * width + x
-                transmittance = 1.0
-                last = -1
-                for k in range(start, end):
-                    g = entries[k]
-                    if x < boxes[g, 0] or x >= boxes[g, 1] or y < boxes[g, 2] or y >= boxes[g, 3]:
+        x_first, x_end, y_first, y_end = _tile_pixels(tile, tile_px, tiles_x, tiles_y, width, height)
+        span = x_end - x_first
+        n_tile_pixels = span * (y_end - y_first)
+        transmittance = np.ones(n_tile_pixels)
+        last = np.full(n_tile_pixels, -1, dtype=np.int64)
+        done = np.zeros(n_tile_pixels, dtype=np.bool_)
+        tile_sums = np.zeros((n_tile_pixels, n_channels))
+        n_done = 0
+        for k in range(tile_start[tile], tile_start[tile + 1]):
+            g = entries[k]
+            mean_x, mean_y = entry_gaussians[k, 0], entry_gaussians[k, 1]
+            conic_xx, conic_xy, conic_yy = entry_gaussians[k, 2], entry_gaussians[k, 3], entry_gaussians[k, 4]
+            opacity = entry_gaussians[k, 5]
+            for y in range(max(y_first, entry_boxes[k, 2]), min(y_end, entry_boxes[k, 3])):
+                dy = mean_y - (y + 0.5)
+                for x in range(max(x_first, entry_boxes[k, 0]), min(x_end, entry_boxes[k, 1])):
+                    p = (y - y_first) * span + (x - x_first)
+                    if done[p]:
                         continue
-                    dx = gaussians[g, 0] - (x + 0.5)
-                    dy = gaussians[g, 1] - (y + 0.5)
-                    sigma = 0.5 * (gaussians[g, 2] * dx * dx + gaussians[g, 4] * dy * dy) + gaussians[g, 3] * dx * dy
-                    alpha = min(_MAX_ALPHA, gaussians[g, 5] * math.exp(-sigma))
+                    dx = mean_x - (x + 0.5)
+                    sigma = 0.5 * (conic_xx * dx * dx + conic_yy * dy * dy) + conic_xy * dx * dy
+                    alpha = min(_MAX_ALPHA, opacity * math.exp(-sigma))
                     if sigma < 0.0 or alpha < _ALPHA_THRESHOLD:
                         continue
-                    after = transmittance * (1.0 - alpha)
+                    after = transmittance[p] * (1.0 - alpha)
                     if after <= _MIN_TRANSMITTANCE:
-                        break
-                    weight = alpha * transmittance
+                        done[p] = True
+                        n_done += 1
+                        continue
+                    weight = alpha * transmittance[p]
                     for d in range(n_channels):
-                        accumulated[pixel, d] += weight * colors[g, d]
-                    transmittance = after
-                    last = k
-                transmittance_out[pixel] = transmittance
-                last_out[pixel] = last
+                        tile_sums[p, d] += weight * colors[g, d]
+                    transmittance[p] = after
+                    last[p] = k
+            if n_done == n_tile_pixels:
+                break
+        for y in range(y_first, y_end):
+            for x in range(x_first, x_end):
+                p = (y - y_first) * span + (x - x_first)
+                pixel = y * width + x
+                transmittance_out[pixel] = transmittance[p]
+                last_out[pixel] = last[p]
+                for d in range(n_channels):
+                    accumulated[pixel, d] = tile_sums[p, d]
     return accumulated, transmittance_out, last_out
 
 
@@ -98,9 +121,10 @@ def composite_forward(
 def composite_backward(
     tile_start: NDArray[np.int64],
     entries: NDArray[np.int64],
-    boxes: NDArray[np.int64],
-    gaussians: NDArray[np.float64],
+    entry_boxes: NDArray[np.int64],
+    entry_gaussians: NDArray[np.float64],
     colors: NDArray[np.float64],
+    tile_px: int,
     tiles_x: int,
     tiles_y: int,
     width: int,
@@ -118,41 +142,51 @@ def composite_backward(
     n_channels = colors.shape[1]
     grads = np.zeros((len(entries), 8 + n_channels))
     for tile in numba.prange(n_tiles):
-        x_first, x_end, y_first, y_end = _tile_pixels(tile, tiles_x, tiles_y, width, height)
-        start = tile_start[tile]
-        behind = np.zeros(n_channels)
+        x_first, x_end, y_first, y_end = _tile_pixels(tile, tile_px, tiles_x, tiles_y, width, height)
+        span = x_end - x_first
+        n_tile_pixels = span * (y_end - y_first)
+        transmittance = np.empty(n_tile_pixels)
+        last = np.empty(n_tile_pixels, dtype=np.int64)
+        grad_alpha_final = np.empty(n_tile_pixels)  # dL/d(render alpha) * final transmittance
+        upstream = np.empty((n_tile_pixels, n_channels))
+        behind = np.zeros((n_tile_pixels, n_channels))  # colour sum of the Gaussians behind, so far
+        tile_last = -1
         for y in range(y_first, y_end):
             for x in range(x_first, x_end):
+                p = (y - y_first) * span + (x - x_first)
                 pixel = y * width + x
-                last = last_drawn[pixel]
-                if last < 0:
-                    continue
-                final = transmittance_final[pixel]
-                transmittance = final
-                behind[:] = 0.0
-                grad_alpha_pixel = grad_alpha[pixel] * final
-                for k in range(last, start - 1, -1):
-                    g = entries[k]
-                    if x < boxes[g, 0] or x >= boxes[g, 1] or y < boxes[g, 2] or y >= boxes[g, 3]:
+                transmittance[p] = transmittance_final[pixel]
+                last[p] = last_drawn[pixel]
+                tile_last = max(tile_last, last[p])
+                grad_alpha_final[p] = grad_alpha[pixel] * transmittance_final[pixel]
+                for d in range(n_channels):
+                    upstream[p, d] = grad_accumulated[pixel, d]
+        for k in range(tile_last, tile_start[tile] - 1, -1):
+            g = entries[k]
+            mean_x, mean_y = entry_gaussians[k, 0], entry_gaussians[k, 1]
+            conic_xx, conic_xy, conic_yy = entry_gaussians[k, 2], entry_gaussians[k, 3], entry_gaussians[k, 4]
+            opacity = entry_gaussians[k, 5]
+            for y in range(max(y_first, entry_boxes[k, 2]), min(y_end, entry_boxes[k, 3])):
+                dy = mean_y - (y + 0.5)
+                for x in range(max(x_first, entry_boxes[k, 0]), min(x_end, entry_boxes[k, 1])):
+                    p = (y - y_first) * span + (x - x_first)
+                    if k > last[p]:
                         continue
-                    dx = gaussians[g, 0] - (x + 0.5)
-                    dy = gaussians[g, 1] - (y + 0.5)
-                    conic_xx, conic_xy, conic_yy = gaussians[g, 2], gaussians[g, 3], gaussians[g, 4]
+                    dx = mean_x - (x + 0.5)
                     sigma = 0.5 * (conic_xx * dx * dx + conic_yy * dy * dy) + conic_xy * dx * dy
                     falloff = math.exp(-sigma)
-                    raw = gaussians[g, 5] * falloff
+                    raw = opacity * falloff
                     alpha = min(_MAX_ALPHA, raw)
                     if sigma < 0.0 or alpha < _ALPHA_THRESHOLD:
                         continue
                     inverse = 1.0 / (1.0 - alpha)
-                    transmittance *= inverse  # now the transmittance in front of this Gaussian
-                    weight = alpha * transmittance
-                    grad_alpha_k = grad_alpha_pixel * inverse
+                    transmittance[p] *= inverse  # now the transmittance in front of this Gaussian
+                    weight = alpha * transmittance[p]
+                    grad_alpha_k = grad_alpha_final[p] * inverse
                     for d in range(n_channels):
-                        upstream = grad_accumulated[pixel, d]
-                        grads[k, 8 + d] += weight * upstream
-                        grad_alpha_k += (colors[g, d] * transmittance - behind[d] * inverse) * upstream
-                        behind[d] += weight * colors[g, d]
+                        grads[k, 8 + d] += weight * upstream[p, d]
+                        grad_alpha_k += (colors[g, d] * transmittance[p] - behind[p, d] * inverse) * upstream[p, d]
+                        behind[p, d] += weight * colors[g, d]
                     if raw <= _MAX_ALPHA:
                         grad_sigma = -alpha * grad_alpha_k
                         grad_x = grad_sigma * (conic_xx * dx + conic_xy * dy)
