@@ -42,6 +42,7 @@ conditions = [{ poses = "OO" }, { poses = "MM" }, { poses = "TT", intrinsics = "
 [benchmarks.BM3]
 train = ["orbit_inward_*"]
 holdout = 0.15
+min_paired_frames = 4
 conditions = [{ poses = "OO", intrinsics = "optimized" }, { poses = "OO", intrinsics = "calibrated" }]
 """
 
@@ -77,13 +78,14 @@ def _mean_psnr(rows: pd.DataFrame, **where: str) -> float:
 @pytest.mark.slow
 def test_pose_sources_order_as_in_the_paper(finished: Path) -> None:
     rows = collect(finished)
-    required = "benchmark scene method condition intrinsics trajectory frame_id role seed psnr ssim lpips chamfer_tr"
+    required = "benchmark scene method condition intrinsics trajectory frame_id role seed psnr ssim lpips"
+    required += " chamfer_trajectory_tr chamfer_scored_tr"
     assert set(rows.columns) >= set(required.split())
     oo, mm, tt = (_mean_psnr(rows, method="builtin", benchmark="BM2", condition=c) for c in ("OO", "MM", "TT"))
     print(f"OO {oo:.2f} MM {mm:.2f} TT {tt:.2f}")
     assert mm < oo - 1.0  # measured poses cost PSNR
     assert tt >= oo - 0.5  # true poses are at least as good as COLMAP's
-    bm1 = rows[rows.benchmark == "BM1"].groupby(["role", "trajectory"])["chamfer_tr"].first()
+    bm1 = rows[rows.benchmark == "BM1"].groupby(["role", "trajectory"])["chamfer_trajectory_tr"].first()
     assert bm1["unseen"].mean() > bm1["seen"].mean()  # unseen trajectories lie farther from the training poses
 
 
@@ -166,7 +168,18 @@ def test_report_tables_and_figures(finished: Path) -> None:
     bm2 = bm2.set_index(["method", "condition"])
     assert bm2.loc[("builtin", "OO"), "delta_psnr"] == 0.0 and bm2.loc[("oracle", "OO"), "delta_psnr"] == 0.0
     assert bm2.loc[("builtin", "MM"), "delta_psnr_ci95"] > 0.0  # the same held-out frames, paired
-    assert "`delta_psnr_ci95`" in text
+    assert "`delta_<metric>_ci95`" in text
+    assert set(bm2.power) == {"under-powered"}  # tiny holds out 6 frames, fewer than the default 30
+    bm3 = pd.read_csv(out / "bm3_intrinsics.csv")
+    assert (bm3.paired_frames >= 4).all() and set(bm3.power) == {"ok"}  # this spec's BM3 asks for 4
+    bm1 = pd.read_csv(out / "bm1_seen_unseen.csv").set_index(["method", "role"])
+    gap = bm1.loc[("builtin", "unseen")]
+    assert gap.delta_psnr_ci95_low <= gap.delta_psnr <= gap.delta_psnr_ci95_high and gap.trajectories >= 1
+    correlation = pd.read_csv(out / "bm1_chamfer_correlation.csv")
+    assert (
+        set(correlation.metric) == {"psnr", "ssim", "lpips"} and (correlation.distance == "chamfer_trajectory_tr").all()
+    )
+    assert "## Orderings (95% intervals)" in text and "not resolved at n = " in text
     for figure in ("bm1_chamfer_vs_lpips.png", "bm2_qualitative.png", "bm3_qualitative.png"):
         with Image.open(out / figure) as image:
             assert image.size[0] > 200

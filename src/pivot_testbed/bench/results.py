@@ -14,8 +14,13 @@ DONE_FILE = "done.json"
 MANIFEST_FILE = "manifest.json"
 KEY_COLUMNS = ["benchmark", "scene", "method", "condition", "eval_condition", "intrinsics", "seed"]
 FRAME_COLUMNS = ["trajectory", "frame_id", "role", "psnr", "ssim", "lpips"]
-DISTANCE_COLUMNS = ["chamfer_t", "chamfer_r", "chamfer_tr", "nearest_t", "nearest_r", "nearest_tr"]
-"""chamfer_*: D(the frame's trajectory and role -> training poses used); nearest_*: the frame's own term."""
+DISTANCE_COLUMNS = [
+    *(f"chamfer_{poses}_{variant}" for poses in ("trajectory", "scored") for variant in ("t", "r", "tr")),
+    *(f"nearest_{variant}" for variant in ("t", "r", "tr")),
+]
+"""Directed pose Chamfer distances to the training poses used: chamfer_trajectory_* = D(the frame's whole
+trajectory -> training), as PIVOT v1 defines it; chamfer_scored_* = D(the scored frames of the frame's trajectory
+and role -> training); nearest_*: the frame's own term."""
 COLUMNS = KEY_COLUMNS + FRAME_COLUMNS + DISTANCE_COLUMNS
 
 

@@ -38,7 +38,8 @@ from pivot_testbed.export.normalization import Normalization, compute_normalizat
 from pivot_testbed.export.split import FrameSplit, PlannedFrame
 from pivot_testbed.fsutil import atomic_write_text
 from pivot_testbed.metrics import ImageMetrics, MetricSettings
-from pivot_testbed.scene.conditions import PoseCondition
+from pivot_testbed.scene.conditions import PoseCondition, select_pose
+from pivot_testbed.scene.enums import UnregisteredPolicy
 from pivot_testbed.scene.io import load_scene, scene_file
 
 
@@ -122,8 +123,34 @@ def export_options(plan: RunPlan, method: Method) -> ExportOptions:
     )
 
 
-def _distance_columns(export: ExportResult, params: ChamferParams) -> dict[str, dict[str, float]]:
-    """Per evaluation frame: D(its trajectory and role -> training poses used) and its own nearest term."""
+def _whole_trajectory_poses(
+    export: ExportResult, trajectory: str, eval_condition: PoseCondition, unregistered: UnregisteredPolicy
+) -> np.ndarray:
+    """Every frame of `trajectory` that has a pose under the evaluation condition (the scored frames at their
+    exported poses, the others, training and skipped frames included, as the evaluation condition gives them and,
+    where the export aligned the evaluation poses, mapped the same way): the trajectory as flown."""
+    alignment = export.plan.eval_alignment
+    poses = []
+    for planned in export.plan.frames:
+        if planned.frame.trajectory_name != trajectory:
+            continue
+        if planned.split.is_eval and planned.pose is not None:
+            poses.append(planned.pose.world_from_cam)
+            continue
+        chosen = select_pose(planned.frame, eval_condition, unregistered)
+        if chosen is not None:
+            world_from_cam = chosen.world_from_cam
+            poses.append(world_from_cam if alignment is None else alignment.train_from_eval.apply_poses(world_from_cam))
+    return np.array(poses)
+
+
+def distance_columns(
+    export: ExportResult, unregistered: UnregisteredPolicy, params: ChamferParams
+) -> dict[str, dict[str, float]]:
+    """Per evaluation frame, against the training poses used: `chamfer_trajectory_*` = D(the frame's whole
+    trajectory -> training), the paper's definition; `chamfer_scored_*` = D(the frames of its trajectory and role
+    that are scored -> training), which differs when an evaluation budget scores only some frames; and
+    `nearest_*`, the frame's own term."""
     exported = [f for f in export.plan.exported if f.pose is not None]
     train = [f.pose.world_from_cam for f in exported if f.split is FrameSplit.TRAIN and f.pose is not None]
     reference = PoseSet.from_poses(np.array(train))
@@ -132,13 +159,16 @@ def _distance_columns(export: ExportResult, params: ChamferParams) -> dict[str, 
         if frame.split.is_eval:
             groups.setdefault((frame.frame.trajectory_name, frame.split.value), []).append(frame)
     out: dict[str, dict[str, float]] = {}
-    for frames in groups.values():
+    for (trajectory, _), frames in groups.items():
         poses = PoseSet.from_poses(np.array([f.pose.world_from_cam for f in frames if f.pose is not None]))
         per_frame = nearest_mean_distances(poses, reference, params)
+        flown = _whole_trajectory_poses(export, trajectory, frames[0].condition, unregistered)
+        whole = nearest_mean_distances(PoseSet.from_poses(flown), reference, params)
         for i, frame in enumerate(frames):
             out[frame.frame.id] = {}
             for variant in Variant:
-                out[frame.frame.id][f"chamfer_{variant.value}"] = float(per_frame[variant].mean())
+                out[frame.frame.id][f"chamfer_trajectory_{variant.value}"] = float(whole[variant].mean())
+                out[frame.frame.id][f"chamfer_scored_{variant.value}"] = float(per_frame[variant].mean())
                 out[frame.frame.id][f"nearest_{variant.value}"] = float(per_frame[variant][i])
     return out
 
@@ -196,7 +226,9 @@ def run_one(plan: RunPlan, run_root: Path, normalization: Normalization, metric_
 
     scene = load_scene(plan.scene_dir)
     params = ChamferParams(scale_t_m=scene_translation_scale_m(scene))
-    write_table(folder / RESULTS_FILE, results_table(plan, scores, _distance_columns(export, params)))
+    write_table(
+        folder / RESULTS_FILE, results_table(plan, scores, distance_columns(export, plan.spec.unregistered, params))
+    )
     manifest = {
         "schema_version": 1,
         "run": plan.key,
