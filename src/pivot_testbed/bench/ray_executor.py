@@ -17,7 +17,7 @@ from pivot_testbed.bench.plan import RunPlan
 from pivot_testbed.bench.runner import RunOutcome, benchmark_normalizations, run_one
 from pivot_testbed.metrics import MetricSettings
 
-GPU_METHODS = frozenset({"nerfacto", "splatfacto"})
+GPU_METHODS = frozenset({"nerfacto", "splatfacto", "gsplat"})
 """Methods whose task asks Ray for a GPU; every other method asks for CPUs only."""
 
 

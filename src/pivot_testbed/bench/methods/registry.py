@@ -13,6 +13,7 @@ from collections.abc import Callable
 from typing import Any
 
 from pivot_testbed.bench.methods.builtin import BuiltinMethod
+from pivot_testbed.bench.methods.gsplat.method import GsplatMethod
 from pivot_testbed.bench.methods.nerfstudio import NERFSTUDIO_FACTORIES
 from pivot_testbed.bench.methods.oracle import OracleMethod
 from pivot_testbed.bench.methods.protocol import Method
@@ -76,5 +77,6 @@ def method_by_name(name: str, benchmark: str | None = None, **options: Any) -> M
 
 register_method(BuiltinMethod.name, BuiltinMethod.from_options)
 register_method(OracleMethod.name, OracleMethod.from_options, needs_ground_truth=True)
+register_method(GsplatMethod.name, GsplatMethod.from_options)
 for _name, _factory in NERFSTUDIO_FACTORIES.items():
     register_method(_name, _factory, takes_benchmark=True)
