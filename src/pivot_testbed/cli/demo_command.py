@@ -41,6 +41,13 @@ def demo(
     max_unseen_frames: Annotated[
         int, typer.Option(help="Frames evaluated per unseen trajectory, evenly spaced (the demo's budget).", min=1)
     ] = DEMO_UNSEEN_FRAMES,
+    gsplat: Annotated[
+        bool,
+        typer.Option(
+            "--gsplat/--no-gsplat",
+            help="Also run the gsplat method (3D Gaussian splatting trained on CPU; see docs/gsplat.md for its time).",
+        ),
+    ] = False,
 ) -> None:
     """Capture a synthetic scene, process it, run BM1-BM3 with the built-in method, and write the report."""
     capture, scene, runs = out / "capture", out / "scene", out / "runs"
@@ -51,10 +58,9 @@ def demo(
     process_command.process(
         capture, scene, attach_ground_truth=True, max_num_features=DEMO_FEATURES, global_ba_ratio=DEMO_GLOBAL_BA_RATIO
     )
-    console.rule(f"3/4 pivot bench run all {' '.join(f'--method {m}' for m in DEMO_METHODS)}")
-    bench_command.run(
-        "all", scene=[scene], out=runs, method=DEMO_METHODS, jobs=jobs, max_unseen_frames=max_unseen_frames
-    )
+    methods = DEMO_METHODS + (["gsplat"] if gsplat else [])
+    console.rule(f"3/4 pivot bench run all {' '.join(f'--method {m}' for m in methods)}")
+    bench_command.run("all", scene=[scene], out=runs, method=methods, jobs=jobs, max_unseen_frames=max_unseen_frames)
     console.rule("4/4 pivot bench report")
     bench_command.report(runs)
     console.print(f"[bold]report:[/] {runs / 'report.md'}")
