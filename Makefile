@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.pivot-installed
 DEMO_OUT ?= demo_out
 
-.PHONY: venv test lint typecheck pytest demo clean nerfstudio-env
+.PHONY: venv test test-fast lint typecheck pytest pytest-fast demo clean nerfstudio-env system-packages
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -23,11 +23,23 @@ lint: venv
 typecheck: venv
 	$(BIN)/mypy
 
+# What pip cannot install (Chromium and its fonts, ExifTool, libusb for nerfstudio's open3d): apt-get as root on
+# Debian/Ubuntu; elsewhere it prints the exact command and stops. Shared by `make test` and `.ci/run`.
+system-packages:
+	bash scripts/system-packages.sh
+
 # The nerfstudio smoke tests need their environment: built here unless PIVOT_SKIP_NERFSTUDIO=1 skips them.
-pytest: venv $(if $(filter 1,$(PIVOT_SKIP_NERFSTUDIO)),,nerfstudio-env)
-	$(BIN)/pytest
+pytest: venv system-packages $(if $(filter 1,$(PIVOT_SKIP_NERFSTUDIO)),,nerfstudio-env)
+	$(BIN)/pytest --durations=20
 
 test: lint typecheck pytest
+
+# The edit loop: every test that needs no COLMAP run, no trained method, no nerfstudio and no browser (tests/conftest.py
+# marks those `heavy` from the fixtures they use). `make test` still runs everything.
+pytest-fast: venv
+	$(BIN)/pytest -m "not heavy" --durations=20
+
+test-fast: lint pytest-fast
 
 demo: venv
 	$(BIN)/pivot demo $(DEMO_OUT)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import pytest
 
@@ -62,3 +62,36 @@ def tiny_scene(tiny_dir: Path, tiny_truth: GroundTruth, tmp_path_factory: pytest
     assert report.scene is not None
     save_scene(attach_ground_truth(report.scene, tiny_truth), scene_dir)
     return scene_dir
+
+
+@pytest.fixture(scope="session")
+def colmap() -> Any:
+    """pycolmap, logging to stderr (no glog files in /tmp), warnings and errors only: for tests that run COLMAP.
+
+    Asking for it is also what puts a test in the `heavy` lane (see `HEAVY_FIXTURES`).
+    """
+    import pycolmap
+
+    pycolmap.logging.logtostderr = True
+    pycolmap.logging.minloglevel = 2
+    return pycolmap
+
+
+HEAVY_FIXTURES = frozenset(
+    {
+        "colmap",  # a test that runs COLMAP itself
+        "tiny_scene",  # the tiny capture processed by COLMAP
+        "ns_env",  # the nerfstudio environment
+        "browser",  # headless Chromium
+    }
+)
+"""Fixtures that make a test `heavy` (COLMAP, a trained method, nerfstudio, a browser) when a test uses them, directly
+or through the fixtures it uses; `make test-fast` runs `pytest -m "not heavy"`."""
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Mark `heavy` every test whose fixture closure (pytest's `fixturenames`: every fixture it needs, transitively)
+    meets `HEAVY_FIXTURES`, so nobody has to keep the fast lane's list by hand."""
+    for item in items:
+        if HEAVY_FIXTURES.intersection(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.heavy)

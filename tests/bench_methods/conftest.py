@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pycolmap
@@ -51,13 +52,17 @@ def _trained(root: Path, frames: list[SyntheticFrame], rotation_deg: float = 0.0
 
 
 @pytest.fixture(scope="session")
-def clean_run(tmp_path_factory: pytest.TempPathFactory, synthetic_frames: list[SyntheticFrame]) -> TrainedRun:
+def clean_run(
+    tmp_path_factory: pytest.TempPathFactory, synthetic_frames: list[SyntheticFrame], colmap: Any
+) -> TrainedRun:
     """Trained and rendered at the true poses."""
     return _trained(tmp_path_factory.mktemp("clean"), synthetic_frames)
 
 
 @pytest.fixture(scope="session")
-def perturbed_run(tmp_path_factory: pytest.TempPathFactory, synthetic_frames: list[SyntheticFrame]) -> TrainedRun:
+def perturbed_run(
+    tmp_path_factory: pytest.TempPathFactory, synthetic_frames: list[SyntheticFrame], colmap: Any
+) -> TrainedRun:
     """Trained at training poses rotated and shifted (`PERTURBATION`), rendered at the true evaluation poses."""
     return _trained(tmp_path_factory.mktemp("perturbed"), synthetic_frames, **PERTURBATION)
 

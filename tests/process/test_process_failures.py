@@ -40,6 +40,7 @@ def featureless_capture(root: Path) -> Path:
     return root
 
 
+@pytest.mark.usefixtures("colmap")
 def test_colmap_registering_nothing_is_a_clear_error_and_keeps_earlier_stages(tmp_path: Path) -> None:
     raw = featureless_capture(tmp_path / "raw")
     scene_dir = tmp_path / "scene"

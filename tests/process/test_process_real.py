@@ -38,6 +38,7 @@ def _wait_for_stage(scene_dir: Path, stage: str, process: subprocess.Popen[bytes
 
 
 @pytest.mark.slow
+@pytest.mark.usefixtures("colmap")
 def test_real_photos_process_resume_after_kill(tmp_path: Path, fixtures_dir: Path) -> None:
     raw = brighton_capture(fixtures_dir, tmp_path / "raw")
     scene_dir = tmp_path / "scene"

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -34,17 +33,8 @@ def umeyama(source: np.ndarray, target: np.ndarray) -> tuple[float, np.ndarray, 
     return scale, rotation, mu_t - scale * rotation @ mu_s
 
 
-@pytest.fixture
-def quiet_colmap() -> Iterator[None]:
-    """glog to stderr (no log files in /tmp), warnings and errors only, restored afterwards."""
-    before = pycolmap.logging.logtostderr, pycolmap.logging.minloglevel
-    pycolmap.logging.logtostderr, pycolmap.logging.minloglevel = True, 1
-    yield
-    pycolmap.logging.logtostderr, pycolmap.logging.minloglevel = before
-
-
 @pytest.mark.slow
-@pytest.mark.usefixtures("quiet_colmap")
+@pytest.mark.usefixtures("colmap")
 def test_colmap_registers_an_orbit_and_recovers_the_true_centres(world: World, tmp_path: Path) -> None:
     images = tmp_path / "images"
     images.mkdir()

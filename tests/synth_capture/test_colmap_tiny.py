@@ -59,9 +59,8 @@ def _images(capture: Path, truth: GroundTruth, folder: Path) -> tuple[dict[str, 
 
 
 @pytest.mark.slow
+@pytest.mark.usefixtures("colmap")
 def test_colmap_registers_the_tiny_capture(tiny_dir: Path, tiny_truth: GroundTruth, tmp_path: Path) -> None:
-    pycolmap.logging.logtostderr = True  # glog would otherwise leave log files in /tmp
-    pycolmap.logging.minloglevel = 1
     images = tmp_path / "images"
     names, true_poses = _images(tiny_dir, tiny_truth, images)
     database = tmp_path / "database.db"
