@@ -16,9 +16,6 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
-from pivot_testbed.cli import bench_command, process_command, synth_command
-from pivot_testbed.synth.presets import PresetName
-
 console = Console()
 DEMO_FEATURES = 1500
 """SIFT features per 640-pixel demo image (4K drone photos keep the default 8192)."""
@@ -50,6 +47,9 @@ def demo(
     ] = False,
 ) -> None:
     """Capture a synthetic scene, process it, run BM1-BM3 with the built-in method, and write the report."""
+    from pivot_testbed.cli import bench_command, process_command, synth_command
+    from pivot_testbed.synth.presets import PresetName
+
     capture, scene, runs = out / "capture", out / "scene", out / "runs"
     if not (capture / "ground_truth.json").is_file():
         console.rule(f"1/4 pivot synth --preset {preset}")

@@ -2,31 +2,73 @@
 
 User mistakes (a bad file, an unknown trajectory, a wrong option) print one line and exit with
 status 2; set `PIVOT_DEBUG=1` to see the traceback instead.
+
+Commands are imported when they run (see `cli.lazy`): this module imports only typer and rich, so
+`pivot --version` and `pivot --help` start in a fraction of a second.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
-
 import typer
 
 from pivot_testbed import __version__
-from pivot_testbed.cli import (
-    bench_command,
-    calibrate,
-    demo_command,
-    export_command,
-    import_command,
-    process_command,
-    scene_commands,
-    synth_command,
-    view_command,
-)
-from pivot_testbed.cli.errors import user_errors
+from pivot_testbed.cli.lazy import LazyCommand, LazyGroup
+
+COMMANDS = {
+    "schema": LazyCommand(
+        "pivot_testbed.cli.scene_commands:schema",
+        "Print the JSON Schema of scene.json (also published as schemas/scene.schema.json).",
+    ),
+    "info": LazyCommand(
+        "pivot_testbed.cli.scene_commands:info",
+        "Summarise a scene: trajectories, frames per trajectory, registration, the pose and intrinsics sources.",
+    ),
+    "distance": LazyCommand(
+        "pivot_testbed.cli.distance_command:distance",
+        "Print the trajectory-by-trajectory directed pose Chamfer matrix D(row -> column).",
+    ),
+    "process": LazyCommand(
+        "pivot_testbed.cli.process_command:process",
+        "Turn a raw capture into a processed scene: frames, measured poses, SfM, statistics, scene.json.",
+    ),
+    "export": LazyCommand(
+        "pivot_testbed.cli.export_command:export",
+        "Export a scene under one condition for nerfstudio or a COLMAP-reading trainer (gsplat, 3DGS).",
+    ),
+    "calibrate": LazyCommand(
+        "pivot_testbed.cli.calibrate:calibrate",
+        "Calibrate a camera from chessboard or ChArUco views and write a PIVOT v1 calibration file.",
+    ),
+    "demo": LazyCommand(
+        "pivot_testbed.cli.demo_command:demo",
+        "Capture a synthetic scene, process it, run BM1-BM3 with the built-in method, and write the report.",
+    ),
+    "synth": LazyCommand(
+        "pivot_testbed.cli.synth_command:synth",
+        "Simulate a DJI Mini 4 Pro capture of a procedural world: the drone's raw files, plus ground truth.",
+    ),
+    "view": LazyCommand(
+        "pivot_testbed.cli.view_command:view",
+        "Open a scene in the browser: points, measured / optimized (/ true) frustums, errors and statistics.",
+    ),
+    "import-v1": LazyCommand(
+        "pivot_testbed.cli.import_command:import_v1",
+        "Import a processed PIVOT v1 scene: NED world -> ENU, OpenGL camera axes -> OpenCV, statistics recomputed.",
+    ),
+    "bench": LazyCommand(
+        "pivot_testbed.cli.bench_command:bench_app", "Run, score, collect and report the PIVOT benchmarks BM1-BM3."
+    ),
+}
+"""Every `pivot` command: where it lives and the line `pivot --help` shows for it."""
+
+
+class PivotGroup(LazyGroup):
+    lazy_commands = COMMANDS
+
 
 app = typer.Typer(
     name="pivot",
+    cls=PivotGroup,
     help="PIVOT testbed: multi-trajectory scenes, measured vs optimized poses and intrinsics, benchmarks BM1-BM3.",
     no_args_is_help=True,
     add_completion=False,
@@ -45,23 +87,6 @@ def _root(
     version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, help="Print the version."),
 ) -> None:
     """PIVOT testbed."""
-
-
-def _register(target: typer.Typer, name: str, command: Callable[..., Any]) -> None:
-    target.command(name)(user_errors(command))
-
-
-_register(app, "schema", scene_commands.schema)
-_register(app, "info", scene_commands.info)
-_register(app, "distance", scene_commands.distance)
-_register(app, "process", process_command.process)
-_register(app, "export", export_command.export)
-_register(app, "calibrate", calibrate.calibrate)
-_register(app, "demo", demo_command.demo)
-_register(app, "synth", synth_command.synth)
-_register(app, "view", view_command.view)
-_register(app, "import-v1", import_command.import_v1)
-app.add_typer(bench_command.bench_app, name="bench")
 
 
 def main() -> None:

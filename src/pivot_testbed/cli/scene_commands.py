@@ -1,17 +1,15 @@
-"""`pivot schema`, `pivot info`, `pivot distance`: looking at scenes."""
+"""`pivot schema`, `pivot info`: looking at scenes (`pivot distance` is in `distance_command`)."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 from rich.console import Console
 from rich.table import Table
 
-from pivot_testbed.distance import SceneDistances, Variant, scene_distances
-from pivot_testbed.scene.enums import PoseSource
 from pivot_testbed.scene.io import load_scene, scene_json_schema
 from pivot_testbed.scene.summary import scene_summary
 
@@ -101,52 +99,3 @@ def _cell(key: str, value: object) -> str:
     if key == "registration_rate" and isinstance(value, float):
         return f"{value:.1%}"
     return f"{value:.3f}" if isinstance(value, float) else str(value)
-
-
-def _distance_document(result: SceneDistances, variants: list[Variant]) -> dict[str, Any]:
-    return {
-        "pose_source": result.pose_source.value,
-        "params": result.params.as_dict(),
-        "trajectories": result.trajectories,
-        "skipped": result.skipped,
-        "matrices": {v.value: result.matrices[v].tolist() for v in variants},
-        "definition": "values[i][j] = D(trajectories[i] -> trajectories[j]), directed pose Chamfer distance",
-    }
-
-
-def distance(
-    scene_path: SceneArg,
-    source: Annotated[PoseSource, typer.Option(help="Pose source of both sets.")] = PoseSource.OPTIMIZED,
-    variant: Annotated[
-        list[Variant] | None, typer.Option(help="Distance variant(s): t, r or tr (default: all three).")
-    ] = None,
-    k: Annotated[int, typer.Option(help="Nearest neighbours averaged per evaluated pose.", min=1)] = 1,
-    scale_t: Annotated[
-        float | None, typer.Option(help="Translation scale s_t in metres (default: the scene's AABB diagonal).")
-    ] = None,
-    scale_r: Annotated[float, typer.Option(help="Rotation scale s_r in degrees.")] = 180.0,
-    as_json: JsonOpt = False,
-) -> None:
-    """Print the trajectory-by-trajectory directed pose Chamfer matrix D(row -> column)."""
-    result = scene_distances(load_scene(scene_path), source=source, k=k, scale_t_m=scale_t, scale_r_deg=scale_r)
-    variants = variant or list(Variant)
-    if as_json:
-        typer.echo(json.dumps(_distance_document(result, variants), indent=2))
-        return
-    p = result.params
-    for v in variants:
-        table = Table(
-            title=(
-                f"D(row -> column), d_{v.value}, {result.pose_source.value} poses, k={p.k}, "
-                f"s_t={p.scale_t_m:.2f} m, s_r={p.scale_r_deg:g} deg, w=({p.weight_t:g}, {p.weight_r:g})"
-            ),
-            title_justify="left",
-        )
-        table.add_column("evaluated \\ reference")
-        for name in result.trajectories:
-            table.add_column(name, justify="right")
-        for name, row in zip(result.trajectories, result.matrices[v], strict=True):
-            table.add_row(name, *(f"{value:.4f}" for value in row))
-        console.print(table)
-    for name, reason in result.skipped.items():
-        console.print(f"[yellow]skipped[/] {name}: {reason}")

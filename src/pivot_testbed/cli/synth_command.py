@@ -8,9 +8,8 @@ from typing import Annotated, TypeVar
 
 import typer
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-from pivot_testbed.synth.capture import write_capture
+from pivot_testbed.progress import show_progress
 from pivot_testbed.synth.presets import PresetName, SynthConfig, default_workers, get_preset
 from pivot_testbed.synth.sensors import NoiseModel, noiseless
 
@@ -47,6 +46,8 @@ def synth(
     workers: Annotated[int, typer.Option(help="Render processes.", min=1)] = default_workers(),
 ) -> None:
     """Simulate a DJI Mini 4 Pro capture of a procedural world: the drone's raw files, plus ground truth."""
+    from pivot_testbed.synth.capture import write_capture
+
     base = get_preset(preset.value)
     chosen = replace(
         base,
@@ -63,18 +64,11 @@ def synth(
     )
     config = SynthConfig(preset=chosen, seed=seed, noise=noise, jpeg_quality=jpeg_quality, workers=workers)
 
-    columns = (
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-    )
-    with Progress(*columns, console=console, transient=True) as bar:
-        task = bar.add_task("planning", total=chosen.frame_count)
+    with show_progress(console, transient=True, remaining=True) as shown:
+        shown.update("frames", 0, chosen.frame_count, "planning")
 
         def progress(trajectory: str, done: int, total: int) -> None:
-            bar.update(task, completed=done, total=total, description=f"rendering {trajectory}")
+            shown.update("frames", done, total, f"rendering {trajectory}")
 
         result = write_capture(config, out, overwrite=overwrite, progress=progress)
     t = result.timings
