@@ -1,4 +1,5 @@
-"""The Ray executor on a real local cluster (127.0.0.1): a worker killed mid-run, the same results as local."""
+"""The Ray executor: which Ray it uses, a clear error for an address where none answers, and, on a real local
+cluster (127.0.0.1), a worker killed mid-run with the same results as local."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import shutil
 import signal
 import socket
 import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -15,13 +17,16 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from typer.testing import CliRunner
 
 from pivot_testbed.bench.plan import resolve
-from pivot_testbed.bench.ray_executor import run_all_ray
+from pivot_testbed.bench.ray_executor import RayAddressError, RayTarget, check_address, ray_target, run_all_ray
 from pivot_testbed.bench.results import collect
 from pivot_testbed.bench.runner import RunOutcome, run_all
 from pivot_testbed.bench.spec import parse_spec
-from pivot_testbed.scene.io import load_scene
+from pivot_testbed.cli.main import app
+from pivot_testbed.scene.example import example_scene
+from pivot_testbed.scene.io import load_scene, save_scene
 
 SPEC = """
 name = "ray-small"
@@ -60,6 +65,76 @@ def ray_cluster(monkeypatch: pytest.MonkeyPatch) -> Iterator[str]:
     finally:
         subprocess.run([str(RAY), "stop", "--force"], capture_output=True, env=env, timeout=120, check=False)
         shutil.rmtree(temp, ignore_errors=True)
+
+
+def test_the_address_is_the_option_else_ray_address_else_a_local_ray() -> None:
+    environ = {"RAY_ADDRESS": "head:6379"}
+    assert ray_target("10.0.0.5:6379", environ) == RayTarget("10.0.0.5:6379", "--ray-address")
+    assert ray_target(None, environ) == RayTarget("head:6379", "RAY_ADDRESS")
+    assert ray_target(None, {}) == RayTarget("local", "default")
+    assert ray_target(None, {"RAY_ADDRESS": " "}) == RayTarget("local", "default")
+    assert ray_target("local", environ) == RayTarget("local", "--ray-address")  # a local Ray even with RAY_ADDRESS
+
+
+def test_an_address_where_no_head_node_answers_is_an_error_naming_it() -> None:
+    port = _free_port()  # nothing listens there
+    with pytest.raises(RayAddressError, match=rf"RAY_ADDRESS '127.0.0.1:{port}': no Ray head node answers at"):
+        check_address(RayTarget(f"127.0.0.1:{port}", "RAY_ADDRESS"))
+    for malformed in ("head", "head:port", "http://head:8265", "head:70000"):
+        with pytest.raises(RayAddressError, match=r"expected HOST:PORT, ray://HOST:PORT, auto or local"):
+            check_address(RayTarget(malformed, "--ray-address"))
+    check_address(RayTarget("local", "default"))  # nothing to reach
+    check_address(RayTarget("auto", "--ray-address"))  # Ray looks it up itself
+
+
+def test_bench_run_refuses_an_unreachable_address_naming_it_before_writing(tmp_path: Path) -> None:
+    save_scene(example_scene(frames_per_trajectory=4), tmp_path / "scene")
+    out, port = tmp_path / "runs", _free_port()
+    command = ["bench", "run", "BM2", "--scene", str(tmp_path / "scene"), "--method", "builtin", "--out", str(out),
+               "--executor", "ray"]  # fmt: skip
+    given = CliRunner().invoke(app, [*command, "--ray-address", f"127.0.0.1:{port}"])
+    assert given.exit_code == 2, given.output
+    assert f"--ray-address '127.0.0.1:{port}': no Ray head node answers" in " ".join(given.output.split())
+    from_environment = CliRunner().invoke(app, command, env={"RAY_ADDRESS": f"127.0.0.1:{port}"})
+    assert from_environment.exit_code == 2, from_environment.output
+    assert f"RAY_ADDRESS '127.0.0.1:{port}'" in from_environment.output
+    assert "Traceback" not in given.output + from_environment.output
+    assert not out.exists()
+    local = CliRunner().invoke(app, ["bench", "run", "BM2", "--scene", str(tmp_path / "scene"), "--out", str(out),
+                                     "--ray-address", "auto"])  # fmt: skip
+    assert local.exit_code == 2 and "--ray-address 'auto' is for --executor ray" in local.output
+
+
+@pytest.mark.slow
+def test_without_an_address_a_local_ray_starts_on_loopback_with_this_job_s_cpus(tmp_path: Path) -> None:
+    """In a fresh process (Ray reads its loopback switch at import), as `pivot bench run --executor ray` does."""
+    temp = Path(tempfile.mkdtemp(prefix="ray"))  # short: Ray's AF_UNIX socket paths
+    env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
+    env.update(RAY_AUTH_MODE="disabled", RAY_USAGE_STATS_ENABLED="0", RAY_TMPDIR=str(temp), CUDA_VISIBLE_DEVICES="")
+    code = (
+        "import sys\n"
+        "from pathlib import Path\n"
+        "from pivot_testbed.bench.ray_executor import run_all_ray\n"
+        "def connected(line):\n"
+        "    import ray\n"
+        "    print(line)\n"
+        "    print(sorted({node['NodeManagerAddress'] for node in ray.nodes()}))\n"
+        "run_all_ray([], Path(sys.argv[1]), on_connect=connected)\n"
+        "import ray\n"
+        "print(ray.is_initialized())\n"
+    )
+    try:
+        done = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True,
+                              env=env, timeout=300, check=False)  # fmt: skip
+    finally:
+        shutil.rmtree(temp, ignore_errors=True)
+    assert done.returncode == 0, done.stderr[-3000:]
+    cpus = len(os.sched_getaffinity(0))
+    assert done.stdout.splitlines() == [
+        f"started a local Ray on 127.0.0.1 with {cpus} CPUs and 0 GPUs for these runs",
+        "['127.0.0.1']",
+        "False",  # stopped after the runs
+    ]
 
 
 def _run_one_workers() -> list[int]:

@@ -10,19 +10,9 @@ from typing import Annotated
 import typer
 from rich.console import Console
 from rich.markup import escape
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from pivot_testbed.bench.evaluate import score_renders
-from pivot_testbed.bench.methods.protocol import read_eval_cameras
-from pivot_testbed.bench.methods.registry import method_by_name
-from pivot_testbed.bench.plan import resolve
-from pivot_testbed.bench.report import write_report
-from pivot_testbed.bench.results import collect, write_table
-from pivot_testbed.bench.runner import RunOutcome, claim_run_root, run_all
-from pivot_testbed.bench.spec import load_spec, parse_method_option
 from pivot_testbed.cli.errors import user_errors
-from pivot_testbed.metrics import ImageMetrics, MetricSettings
-from pivot_testbed.scene.io import load_scene, scene_file
+from pivot_testbed.progress import show_progress
 
 console = Console()
 
@@ -51,9 +41,16 @@ def run(
     executor: Annotated[Executor, typer.Option(help="local: processes on this machine; ray: one Ray task per run.")] = (
         Executor.LOCAL
     ),
-    address: Annotated[
-        str, typer.Option(help="Ray cluster address for --executor ray: auto, HOST:PORT, or local (start one).")
-    ] = "auto",
+    ray_address: Annotated[
+        str | None,
+        typer.Option(
+            "--ray-address",
+            "--address",
+            help="Ray cluster for --executor ray: HOST:PORT, ray://HOST:PORT or auto (a running instance); "
+            "default: RAY_ADDRESS when set, else a local Ray started for the runs (local: that, always).",
+            show_default=False,
+        ),
+    ] = None,
     method_option: Annotated[
         list[str] | None,
         typer.Option(
@@ -68,6 +65,18 @@ def run(
     ] = None,
 ) -> None:
     """Run every (benchmark, scene, condition, method, seed) of a spec; finished runs are not redone."""
+    from pivot_testbed.bench.methods.registry import method_by_name
+    from pivot_testbed.bench.plan import resolve
+    from pivot_testbed.bench.ray_executor import check_address, ray_target
+    from pivot_testbed.bench.results import collect, write_table
+    from pivot_testbed.bench.runner import RunOutcome, claim_run_root, run_all
+    from pivot_testbed.bench.spec import load_spec, parse_method_option
+    from pivot_testbed.metrics import MetricSettings
+    from pivot_testbed.scene.io import load_scene, scene_file
+
+    if ray_address is not None and executor is not Executor.RAY:
+        raise ValueError(f"--ray-address {ray_address!r} is for --executor ray (this run's executor: {executor})")
+    target = ray_target(ray_address) if executor is Executor.RAY else None
     chosen = load_spec(spec)
     if max_unseen_frames is not None:
         chosen = chosen.with_unseen_budget(max_unseen_frames)
@@ -83,22 +92,29 @@ def run(
         raise ValueError("nothing to run: the notes above say what was dropped from the spec on each scene")
     for plan in {(p.method, p.benchmark): p for p in plans}.values():  # bad options fail here, not mid-run
         method_by_name(plan.method, benchmark=plan.benchmark, **plan.method_options)
+    if target is not None:
+        check_address(target)  # an unreachable cluster fails here, before the run folder is written
     claim_run_root(out, chosen)
-    with Progress(
-        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=console
-    ) as bar:
-        task = bar.add_task("runs", total=len(plans))
+    settings = MetricSettings(lpips_net=lpips_net)  # type: ignore[arg-type]
+    with show_progress(console) as shown:
+        finished = 0
 
         def done(outcome: RunOutcome) -> None:
+            nonlocal finished
+            finished += 1
             state = "already done" if outcome.skipped else f"{outcome.seconds:.0f} s"
-            bar.console.print(f"{outcome.plan.relative_dir}: {state}", highlight=False)
-            bar.advance(task)
+            shown.print(f"{outcome.plan.relative_dir}: {state}")
+            shown.update("runs", finished, len(plans))
 
-        settings = MetricSettings(lpips_net=lpips_net)  # type: ignore[arg-type]
-        if executor is Executor.RAY:
+        shown.update("runs", 0, len(plans))
+        if target is not None:
             from pivot_testbed.bench.ray_executor import run_all_ray
 
-            run_all_ray(plans, out, None if address == "local" else address, settings, on_done=done)
+            def connected(line: str) -> None:
+                given = "" if target.source != "default" else " (no --ray-address given, no RAY_ADDRESS set)"
+                shown.print(f"ray: {line}{given}")
+
+            run_all_ray(plans, out, target, settings, on_done=done, on_connect=connected)
         else:
             run_all(plans, out, jobs=jobs, metric_settings=settings, on_done=done)
     table = collect(out)
@@ -119,6 +135,11 @@ def score(
     """Score a folder of renders made by any method against the export's evaluation cameras."""
     import pandas as pd
 
+    from pivot_testbed.bench.evaluate import score_renders
+    from pivot_testbed.bench.methods.protocol import read_eval_cameras
+    from pivot_testbed.bench.results import write_table
+    from pivot_testbed.metrics import ImageMetrics, MetricSettings
+
     cameras = read_eval_cameras(export)
     metrics = ImageMetrics(MetricSettings(lpips_net=lpips_net))  # type: ignore[arg-type]
     scores = score_renders(export, renders, cameras, metrics)
@@ -137,6 +158,8 @@ def score(
 @user_errors
 def collect_command(run_dir: Annotated[Path, typer.Argument(help="A run folder of `pivot bench run`.")]) -> None:
     """Gather every finished run's rows into RUN_DIR/results.parquet (partial runs are left out)."""
+    from pivot_testbed.bench.results import collect, write_table
+
     table = collect(run_dir)
     write_table(run_dir / "results.parquet", table)
     console.print(f"{len(table)} frame rows from {table.groupby(['benchmark', 'condition']).ngroups} runs")
@@ -146,5 +169,7 @@ def collect_command(run_dir: Annotated[Path, typer.Argument(help="A run folder o
 @user_errors
 def report(run_dir: Annotated[Path, typer.Argument(help="A run folder of `pivot bench run`.")]) -> None:
     """Tables (Markdown, CSV, LaTeX), figures and report.md for a run folder."""
+    from pivot_testbed.bench.report import write_report
+
     path = write_report(run_dir)
     console.print(f"report: {path}")
