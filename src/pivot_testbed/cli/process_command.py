@@ -7,11 +7,11 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 
 from pivot_testbed.cli.scene_commands import info
 from pivot_testbed.process.config import ProcessConfig
-from pivot_testbed.process.pipeline import Stage, process_capture, timing_summary
+from pivot_testbed.process.pipeline import STAGES, Stage, process_capture, timing_summary
+from pivot_testbed.progress import show_progress
 from pivot_testbed.scene.enums import YawSource
 from pivot_testbed.scene.io import load_scene, save_scene
 from pivot_testbed.sfm.georegister import GeoRegistrationOptions
@@ -71,7 +71,13 @@ def process(
         list[str] | None, typer.Option(help="Explicit calibration per trajectory: TRAJECTORY=FILE (repeatable).")
     ] = None,
     utc_offset_hours: Annotated[float, typer.Option(help="The device clock's offset from UTC (hours).")] = 0.0,
-    name: Annotated[str | None, typer.Option(help="Scene name (default: the raw folder's name).")] = None,
+    name: Annotated[
+        str | None,
+        typer.Option(
+            help="Scene name (default: from the capture's metadata where it has one, a synthetic capture's "
+            "preset and seed, else the SCENE folder's name)."
+        ),
+    ] = None,
     attach_ground_truth: Annotated[
         bool,
         typer.Option(
@@ -97,22 +103,16 @@ def process(
         calibration_files=_calibrations(calibration or []),
         utc_offset_hours=utc_offset_hours,
     )
-    with Progress(
-        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=console
-    ) as bar:
-        stage_task = bar.add_task("stages", total=len(Stage))
-        image_tasks: dict[str, TaskID] = {}
+    with show_progress(console) as shown:
 
         def on_stage(stage: Stage) -> None:
-            bar.update(stage_task, description=f"stage {stage.value}", completed=list(Stage).index(stage))
+            shown.update("stages", STAGES.index(stage), len(STAGES), f"stage {stage.value}")
 
         def on_image(trajectory: str, done: int, total: int) -> None:
-            if trajectory not in image_tasks:
-                image_tasks[trajectory] = bar.add_task(f"  images {trajectory}", total=total)
-            bar.update(image_tasks[trajectory], completed=done)
+            shown.update(f"images {trajectory}", done, total, f"  images {trajectory}")
 
         report = process_capture(raw, scene, config, from_stage, name, on_image, on_stage)
-        bar.update(stage_task, completed=len(Stage))
+        shown.update("stages", len(STAGES), len(STAGES))
     if attach_ground_truth:
         from pivot_testbed.synth.ground_truth import read_ground_truth
         from pivot_testbed.synth.truth_in_scene import attach_ground_truth as attach

@@ -24,7 +24,7 @@ from pivot_testbed.fsutil import atomic_write_text
 from pivot_testbed.process.config import ProcessConfig
 from pivot_testbed.process.frames_stage import Progress, run_frames_stage
 from pivot_testbed.process.measured import measured_poses
-from pivot_testbed.process.raw_capture import RawCapture, read_raw_capture
+from pivot_testbed.process.raw_capture import GROUND_TRUTH_FILE, RawCapture, read_raw_capture
 from pivot_testbed.process.sfm_stage import run_sfm_stage
 from pivot_testbed.process.stats_stage import run_stats_stage
 from pivot_testbed.scene.enums import PoseSource
@@ -136,6 +136,31 @@ def _measured_stage(scene: Scene, config: ProcessConfig) -> Scene:
     return Scene.model_validate(out.model_dump())
 
 
+def default_scene_name(raw_dir: Path, scene_dir: Path) -> str:
+    """The name a scene gets without `--name`: from the capture's metadata, else the scene folder's name.
+
+    The only capture that names itself is a synthetic one: its `ground_truth.json` records the preset and
+    the seed it was made from (`synth-demo-seed0`); nothing of the truth itself is read. A real capture's
+    files (the v1 catalogue, photos, videos, logs) carry no scene name, and its folder is most often called
+    `raw` or `capture`, so the name is that of the folder the scene is written to.
+    """
+    truth = raw_dir / GROUND_TRUTH_FILE
+    if truth.is_file():
+        try:
+            generator = json.loads(truth.read_text(encoding="utf-8"))["generator"]
+            return f"synth-{generator['preset']}-seed{int(generator['seed'])}"
+        except (ValueError, KeyError, TypeError):
+            log.warning("%s: no generator preset and seed; the scene is named after its folder", truth)
+    return scene_dir.resolve().name
+
+
+def check_scene_name(name: str) -> str:
+    """A scene name is one path component: benchmark runs are filed under it (`BM1/<scene>/...`)."""
+    if not name.strip() or name in {".", ".."} or any(c in name for c in "/\\"):
+        raise ValueError(f"scene name {name!r}: expected a non-empty name without / or \\ (it names folders)")
+    return name
+
+
 def _attach_log(scene_dir: Path) -> logging.Handler:
     scene_dir.mkdir(parents=True, exist_ok=True)
     handler = logging.FileHandler(scene_dir / LOG_FILE, encoding="utf-8")
@@ -157,6 +182,7 @@ def process_capture(
     """Run (or resume) every stage; returns the final scene and what ran."""
     config = config or ProcessConfig()
     raw = read_raw_capture(raw_dir, config.calibration_files)
+    name = check_scene_name(scene_name) if scene_name is not None else default_scene_name(raw_dir, scene_dir)
     handler = _attach_log(scene_dir)
     try:
         state = _State(scene_dir, _fingerprint(raw_dir, config))
@@ -167,12 +193,17 @@ def process_capture(
                 on_stage(stage)
             log.info("stage %s: start", stage.value)
             start, cpu = time.perf_counter(), time.process_time()
-            scene = _run_stage(stage, scene, raw, scene_dir, scene_name or raw_dir.name, config, report, progress)
+            scene = _run_stage(stage, scene, raw, scene_dir, name, config, report, progress)
             report.seconds[stage.value] = time.perf_counter() - start
             report.cpu_seconds[stage.value] = time.process_time() - cpu
             state.finish(stage, scene)
             report.ran.append(stage)
             log.info("stage %s: done in %.1f s", stage.value, report.seconds[stage.value])
+        if scene is not None and scene.name != name:  # resumed with another name: renaming redoes no stage
+            log.info("renamed the scene from %r to %r", scene.name, name)
+            scene = scene.model_copy(update={"name": name})
+            save_scene(scene, scene_dir)
+            state.finish(STAGES[-1], scene)
         report.scene = scene
         log.info("timings: %s", timing_summary(report.seconds))
         log.info("CPU timings: %s", timing_summary(report.cpu_seconds))
