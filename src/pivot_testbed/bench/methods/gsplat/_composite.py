@@ -12,6 +12,10 @@ being in depth order already) and composited with cumulative sums of log(1 - alp
 
 The backward pass (a hand-written `torch.autograd.Function`) recomputes each band's fragments instead of
 storing them, so memory stays at one band's worth whatever the number of Gaussians and cameras.
+
+That is the `torch` backend. The default `compiled` backend (`_CompositeCompiled`) computes the same
+outputs and gradients with the loops of `_tiles_kernel` (Numba) over gsplat's tile lists, several times
+faster, chiefly because a pixel stops visiting Gaussians at the cut-off.
 """
 
 from __future__ import annotations

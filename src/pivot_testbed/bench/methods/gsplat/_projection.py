@@ -75,16 +75,14 @@ def project(
     k = min(3.33, sqrt(2 ln(255 opacity))), so that the box holds every pixel whose alpha reaches 1/255;
     opacities below 1/255, boxes within `radius_clip` on both axes and boxes off the image are culled.
     """
-    rotation_cw = viewmats[:, None, :3, :3]  # [C, 1, 3, 3]
     means_c = torch.einsum("cij,nj->cni", viewmats[:, :3, :3], means) + viewmats[:, None, :3, 3]
     depths = means_c[..., 2]  # [C, N]
     in_depth = (depths >= near_plane) & (depths <= far_plane)
     z = torch.where(in_depth, depths, torch.ones_like(depths))  # finite everywhere, exact where used
 
-    m_world = rotation_from_quats(quats) * scales[:, None, :]  # R S, [N, 3, 3]
-    covars_world = m_world @ m_world.transpose(-1, -2)
-    covars_c = rotation_cw @ covars_world[None] @ rotation_cw.transpose(-1, -2)  # [C, N, 3, 3]
-
+    # Sigma_2d = J R Sigma R^T J^T with Sigma = (Rq S)(Rq S)^T, i.e. T T^T for T = J R Rq S, written out per row
+    # of J (its two rows have two non-zero entries each) so that no tiny matrix products are batched.
+    rotated = torch.einsum("cij,njk->cnik", viewmats[:, :3, :3], rotation_from_quats(quats) * scales[:, None, :])
     fx, fy = Ks[:, 0, 0, None], Ks[:, 1, 1, None]  # [C, 1]
     cx, cy = Ks[:, 0, 2, None], Ks[:, 1, 2, None]
     tan_fovx, tan_fovy = 0.5 * width / fx, 0.5 * height / fy
@@ -93,13 +91,11 @@ def project(
     x, y = means_c[..., 0], means_c[..., 1]
     tx = z * torch.clamp(x / z, min=-lim_x_neg, max=lim_x_pos)
     ty = z * torch.clamp(y / z, min=-lim_y_neg, max=lim_y_pos)
-    zeros = torch.zeros_like(z)
-    jacobian = torch.stack([fx / z, zeros, -fx * tx / (z * z), zeros, fy / z, -fy * ty / (z * z)], dim=-1)
-    jacobian = jacobian.reshape((*z.shape, 2, 3))
-    cov2d = jacobian @ covars_c @ jacobian.transpose(-1, -2)  # [C, N, 2, 2]
+    row_x = (fx / z)[..., None] * rotated[..., 0, :] - (fx * tx / (z * z))[..., None] * rotated[..., 2, :]
+    row_y = (fy / z)[..., None] * rotated[..., 1, :] - (fy * ty / (z * z))[..., None] * rotated[..., 2, :]
     means2d = torch.stack([fx * x / z + cx, fy * y / z + cy], dim=-1)
 
-    a, b, c = cov2d[..., 0, 0], 0.5 * (cov2d[..., 0, 1] + cov2d[..., 1, 0]), cov2d[..., 1, 1]
+    a, b, c = (row_x * row_x).sum(-1), (row_x * row_y).sum(-1), (row_y * row_y).sum(-1)
     det_orig = a * c - b * b
     a, c = a + eps2d, c + eps2d
     det = a * c - b * b

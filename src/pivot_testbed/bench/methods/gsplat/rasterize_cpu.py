@@ -56,8 +56,10 @@ def rasterization(
     Arguments as gsplat's: `means` [N, 3], `quats` [N, 4] (w, x, y, z; normalized here), `scales` [N, 3]
     (linear), `opacities` [N] in [0, 1], `colors` [N, D] or [C, N, D] post-activation, or SH coefficients
     [N, K, 3] or [C, N, K, 3] with `sh_degree`; `viewmats` [C, 4, 4] cam_from_world (OpenCV axes), `Ks`
-    [C, 3, 3]; `backgrounds` [C, D]. `fragment_budget` (this implementation's own) bounds the (pixel,
-    Gaussian) pairs held at once, i.e. the memory; it does not change the result.
+    [C, 3, 3]; `backgrounds` [C, D]. This implementation's own: `backend` "compiled" (default: gsplat's
+    tile loops compiled with Numba, memory O(Gaussians + pixels)) or "torch" (vectorized PyTorch fragment
+    runs, several times slower, kept as the plain-PyTorch form and benchmark baseline), and, for "torch",
+    `fragment_budget`, the (pixel, Gaussian) pairs held at once, i.e. the memory. Neither changes the result.
 
     `meta` holds gsplat's unpacked keys: `radii` [C, N, 2] int32, `means2d` [C, N, 2], `depths` [C, N],
     `conics` [C, N, 3], `opacities` [C, N] (times the compensation when antialiased), `gaussian_ids`,
