@@ -149,7 +149,8 @@ def main() -> None:
         base = baseline.get((n, w, h))
         base_cells = "- | -"
         if base is not None:
-            base_cells = f"{base.seconds_per_iteration:.2f} | {base.seconds_per_iteration / r.seconds_per_iteration:.1f}x"
+            ratio = base.seconds_per_iteration / r.seconds_per_iteration
+            base_cells = f"{base.seconds_per_iteration:.2f} | {ratio:.1f}x"
         print(
             f"| {n:,} | {w}x{h} | {r.visible:,} | {1 / r.seconds_per_iteration:.1f} | {r.seconds_per_iteration:.3f} "
             f"| {r.median_seconds_per_iteration:.3f} | {r.cpu_seconds_per_iteration:.3f} | {r.peak_rss_mib:.0f} "
