@@ -226,6 +226,7 @@ def test_other_images_reuse_the_stored_features_of_those_they_share(
     np.testing.assert_array_equal(reused.rgb, fresh.rgb)
 
 
+@pytest.mark.usefixtures("colmap")
 def test_an_export_with_nothing_to_reconstruct_still_renders(example_export: Path, tmp_path: Path) -> None:
     """Noise images of a real `export_scene` export (OPENCV cameras): no point, yet every render is written."""
     method = BuiltinMethod()
