@@ -22,7 +22,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.distance import cdist
 
 FloatArray = NDArray[np.float64]
 DEFAULT_CHUNK_ELEMENTS = 1 << 22
@@ -97,10 +96,21 @@ class PoseSet:
         return PoseSet(self.centres_m[index], self.rotations_flat[index])
 
 
+def _euclidean(a: FloatArray, b: FloatArray) -> FloatArray:
+    """|a_i - b_j| for all pairs, from each pair's difference: exact, unlike the |a|^2 + |b|^2 - 2ab expansion.
+
+    Bit for bit scipy's `cdist` (the squares summed axis by axis, in order), without importing scipy.spatial
+    (half a second of every `pivot distance`).
+    """
+    squared = np.zeros((len(a), len(b)))
+    for axis in range(a.shape[1]):
+        squared += np.subtract.outer(a[:, axis], b[:, axis]) ** 2
+    return np.sqrt(squared)
+
+
 def pair_distances(a: PoseSet, b: PoseSet, params: ChamferParams) -> dict[Variant, FloatArray]:
     """All pair distances d(a_i, b_j) for every variant, each (len(a), len(b)), normalised by the params."""
-    # cdist evaluates each pair's difference directly: exact, unlike the |a|^2 + |b|^2 - 2ab expansion.
-    d_t = cdist(a.centres_m, b.centres_m) / params.scale_t_m
+    d_t = _euclidean(a.centres_m, b.centres_m) / params.scale_t_m
     # With R = Ra^T Rb, trace R and the three entries of R - R^T are bilinear in the flattened rotations:
     # one matrix product each for all pairs. atan2 keeps full precision near 0 and 180 degrees.
     cos_angle = (a.rotations_flat @ b.rotations_flat.T - 1.0) / 2.0
