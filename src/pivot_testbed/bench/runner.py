@@ -41,6 +41,7 @@ from pivot_testbed.metrics import ImageMetrics, MetricSettings
 from pivot_testbed.scene.conditions import PoseCondition, select_pose
 from pivot_testbed.scene.enums import UnregisteredPolicy
 from pivot_testbed.scene.io import load_scene, scene_file
+from pivot_testbed.sfm.refit import REFIT_VERSION
 
 
 @dataclass(frozen=True)
@@ -73,8 +74,9 @@ def _git_commit() -> str | None:
 
 
 def fingerprint(plan: RunPlan, method: Method, metrics: MetricSettings) -> str:
-    """What the run's results depend on: the plan, the method's settings, the metrics, the scene file."""
-    document = {
+    """What the run's results depend on: the plan, the method's settings, the metrics, the scene file, and for
+    optimized poses refit with other intrinsics the refit's implementation version."""
+    document: dict[str, object] = {
         "plan": plan.key,
         "train": plan.train,
         "eval": plan.eval,
@@ -83,6 +85,8 @@ def fingerprint(plan: RunPlan, method: Method, metrics: MetricSettings) -> str:
         "metrics": metrics.as_dict(),
         "scene": _sha256(scene_file(plan.scene_dir)),
     }
+    if plan.condition.fits_poses_to_intrinsics and not plan.condition.reuses_poses:
+        document["pose_refit_version"] = REFIT_VERSION
     return hashlib.sha256(json.dumps(document, sort_keys=True, default=str).encode()).hexdigest()
 
 

@@ -5,10 +5,11 @@ errors (with the principal point held at its calibrated value, for one, the rota
 optimized poses with any other intrinsics (`calibrated`, `true`) are then a mismatched pair, and a benchmark of
 intrinsics that keeps them measures the pairing rather than the intrinsics. Here the scene's COLMAP model is
 refit with the other intrinsics held constant: every 3D point re-triangulated from its track with the new
-cameras, then a bundle adjustment of the poses and points (intrinsics constant), outlier observations
-filtered, and a second adjustment. The refit model's gauge is arbitrary; it is put back in the scene's ENU
-world by the similarity of its camera centres onto the optimized ones (Umeyama with scale, all registered
-frames), which keeps the geo-registration of the optimized model and changes no pose's shape.
+cameras, outlier observations filtered, then a bundle adjustment of the poses and points (intrinsics
+constant), filtered again (and adjusted again if that dropped more than 1% of the observations). The refit
+model's gauge is arbitrary; it is put back in the scene's ENU world by the similarity of its camera centres
+onto the optimized ones (Umeyama with scale, all registered frames), which keeps the geo-registration of the
+optimized model and changes no pose's shape.
 
 Where it runs: lazily, when an export asks for optimized poses with other intrinsics (`refit_scene_poses`),
 not as a stage of `pivot process`. The true intrinsics of a synthetic scene only arrive after processing
@@ -40,13 +41,18 @@ from pivot_testbed.scene.enums import IntrinsicsSource, PoseSource
 from pivot_testbed.scene.model import Intrinsics, Pose, Scene
 from pivot_testbed.scene.points import PointCloud, read_points_ply, write_points_ply
 
-REFIT_VERSION = 1
+REFIT_VERSION = 2
 """Bump when a change alters refit poses (it keys every cache of them)."""
 MAX_REPROJECTION_ERROR_PX = 4.0
 """Observations further than this from their point's projection after the first adjustment are dropped
 (COLMAP's mapper default)."""
 MIN_TRIANGULATION_ANGLE_DEG = 1.5
 """Points seen under a smaller angle are dropped with them (COLMAP's mapper default)."""
+FUNCTION_TOLERANCE = 1e-6
+"""Relative cost decrease at which an adjustment stops: the demo scene's refit in 18 s instead of 30 s, its mean
+reprojection error the same to 1e-5 px (Ceres' default, 0, runs to the gradient tolerance)."""
+REFILTERED_SHARE = 0.01
+"""The adjustment is run again when the filter after it drops more than this share of the observations."""
 
 
 @dataclass(frozen=True)
@@ -54,10 +60,13 @@ class RefitStats:
     """What the refit did: reprojection errors (pixels) before and after, what was kept, how it was placed."""
 
     reprojection_before_px: float
-    """Mean reprojection error of the optimized poses with the new intrinsics, points re-triangulated."""
+    """Mean reprojection error of the optimized poses with the new intrinsics, points re-triangulated (and
+    filtered)."""
     reprojection_after_px: float
     points: int
     observations: int
+    filtered_observations: int
+    """Observations dropped by the filters, before and after the adjustment."""
     placement_rmse_m: float
     """RMS distance of the refit camera centres, once placed, from the optimized ones (metres)."""
     seconds: float
@@ -97,24 +106,52 @@ def _set_intrinsics(reconstruction: pycolmap.Reconstruction, intrinsics: Mapping
 
 
 def _retriangulate(reconstruction: pycolmap.Reconstruction) -> None:
-    """Every point placed again from its track's rays (the new cameras, the current poses); points whose rays
-    give no solution are deleted."""
-    cams_from_world = {i: image.cam_from_world().matrix() for i, image in reconstruction.images.items()}
-    for point_id in list(reconstruction.points3D):
-        point = reconstruction.points3D[point_id]
-        poses, rays = [], []
-        for element in point.track.elements:
-            image = reconstruction.images[element.image_id]
-            camera = reconstruction.cameras[image.camera_id]
-            ray = camera.cam_ray_from_img(image.points2D[element.point2D_idx].xy)
-            if ray is not None:
-                poses.append(cams_from_world[element.image_id])
-                rays.append(ray)
-        xyz = pycolmap.triangulate_multi_view_point(poses, np.asarray(rays)) if len(rays) >= 2 else None
-        if xyz is None:
-            reconstruction.delete_point3D(point_id)
+    """Every point placed again from its track's rays (the new cameras, the current poses): the point nearest to
+    all of them in the least-squares sense, solved for all points at once. Points whose rays give no solution
+    (parallel) are deleted; the filter after this drops the ill-conditioned ones by their triangulation angle."""
+    owners, images, keypoints = [], [], []
+    point_ids = list(reconstruction.points3D)
+    for index, point_id in enumerate(point_ids):
+        for element in reconstruction.points3D[point_id].track.elements:
+            owners.append(index)
+            images.append(element.image_id)
+            keypoints.append(reconstruction.images[element.image_id].points2D[element.point2D_idx].xy)
+    owner, image_of, pixels = np.asarray(owners), np.asarray(images), np.asarray(keypoints, dtype=np.float64)
+    directions = np.full((len(owner), 3), np.nan)
+    centres = np.zeros((len(owner), 3))
+    for image_id in np.unique(image_of):
+        image = reconstruction.images[int(image_id)]
+        mine = image_of == image_id
+        world_from_cam = _world_from_cam(image)
+        rays = reconstruction.cameras[image.camera_id].cam_ray_from_img(pixels[mine])
+        directions[mine] = rays @ world_from_cam[:3, :3].T
+        centres[mine] = world_from_cam[:3, 3]
+    usable = np.all(np.isfinite(directions), axis=1)
+    unit = directions[usable] / np.linalg.norm(directions[usable], axis=1, keepdims=True)
+    projector = np.eye(3) - unit[:, :, None] * unit[:, None, :]  # onto the plane normal to each ray
+    normal = np.zeros((len(point_ids), 3, 3))
+    right = np.zeros((len(point_ids), 3))
+    np.add.at(normal, owner[usable], projector)
+    np.add.at(right, owner[usable], np.einsum("nij,nj->ni", projector, centres[usable]))
+    rays_per_point = np.bincount(owner[usable], minlength=len(point_ids))
+    solvable = (rays_per_point >= 2) & (np.linalg.cond(normal) < 1e12)
+    xyz = np.zeros((len(point_ids), 3))
+    xyz[solvable] = np.linalg.solve(normal[solvable], right[solvable][:, :, None])[:, :, 0]
+    for index, point_id in enumerate(point_ids):
+        if solvable[index]:
+            reconstruction.points3D[point_id].xyz = xyz[index]
         else:
-            point.xyz = np.asarray(xyz, dtype=np.float64).reshape(3)
+            reconstruction.delete_point3D(point_id)
+
+
+def _filter(reconstruction: pycolmap.Reconstruction) -> int:
+    """Drop observations off their point by over `MAX_REPROJECTION_ERROR_PX`, behind their camera, or of points
+    seen under less than `MIN_TRIANGULATION_ANGLE_DEG`; returns how many."""
+    return int(
+        pycolmap.ObservationManager(reconstruction).filter_all_points3D(
+            MAX_REPROJECTION_ERROR_PX, MIN_TRIANGULATION_ANGLE_DEG
+        )
+    )
 
 
 def _adjust(reconstruction: pycolmap.Reconstruction) -> None:
@@ -124,6 +161,7 @@ def _adjust(reconstruction: pycolmap.Reconstruction) -> None:
     options.refine_principal_point = False
     options.refine_extra_params = False
     options.print_summary = False
+    options.ceres.solver_options.function_tolerance = FUNCTION_TOLERANCE
     config = pycolmap.BundleAdjustmentConfig()
     for image_id in reconstruction.reg_image_ids():
         config.add_image(image_id)
@@ -146,13 +184,15 @@ def refit_poses(model_dir: Path, intrinsics: Mapping[int, Intrinsics]) -> RefitR
     optimized = {image.name: _world_from_cam(image) for image in images}
     _set_intrinsics(reconstruction, intrinsics)
     _retriangulate(reconstruction)
+    observations = int(reconstruction.compute_num_observations())
+    filtered = _filter(reconstruction)
     reconstruction.update_point_3d_errors()
     before = float(reconstruction.compute_mean_reprojection_error())
     _adjust(reconstruction)
-    pycolmap.ObservationManager(reconstruction).filter_all_points3D(
-        MAX_REPROJECTION_ERROR_PX, MIN_TRIANGULATION_ANGLE_DEG
-    )
-    _adjust(reconstruction)
+    after_adjustment = _filter(reconstruction)
+    if after_adjustment > REFILTERED_SHARE * observations:  # outliers the first adjustment was pulled by
+        _adjust(reconstruction)
+    filtered += after_adjustment
     reconstruction.update_point_3d_errors()
     refit = {reconstruction.images[i].name: _world_from_cam(reconstruction.images[i]) for i in reconstruction.images}
     points = list(reconstruction.points3D.values())
@@ -167,6 +207,7 @@ def refit_poses(model_dir: Path, intrinsics: Mapping[int, Intrinsics]) -> RefitR
         reprojection_after_px=float(reconstruction.compute_mean_reprojection_error()),
         points=int(reconstruction.num_points3D()),
         observations=int(reconstruction.compute_num_observations()),
+        filtered_observations=filtered,
         placement_rmse_m=float(np.sqrt(np.mean(residual_m**2))),
         seconds=time.perf_counter() - start,
     )
@@ -196,9 +237,10 @@ class SceneRefit:
         return {
             "pose_source": f"optimized, refit with the {self.intrinsics.value} intrinsics held fixed",
             "intrinsics": self.intrinsics.value,
-            "method": "points re-triangulated, bundle adjustment of poses and points with the intrinsics constant, "
-            f"observations over {MAX_REPROJECTION_ERROR_PX} px filtered, adjusted again; placed by the similarity "
-            "of the camera centres onto the optimized ones",
+            "method": "points re-triangulated; observations over "
+            f"{MAX_REPROJECTION_ERROR_PX} px or under {MIN_TRIANGULATION_ANGLE_DEG} deg filtered; bundle adjustment "
+            "of poses and points with the intrinsics constant; filtered (and adjusted) again; placed by the "
+            "similarity of the camera centres onto the optimized ones",
             "refit_version": REFIT_VERSION,
             "cache_key": self.cache_key,
             "cached": self.cached,
