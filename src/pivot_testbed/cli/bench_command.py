@@ -55,7 +55,7 @@ def run(
         list[str] | None,
         typer.Option(
             "--method-option",
-            help="METHOD.KEY=VALUE (a TOML value), merged into the spec's [method_options] (repeatable), "
+            help="METHOD.KEY=VALUE (a TOML value), merged into the spec's method_options table (repeatable), "
             "e.g. nerfacto.max_num_iterations=500.",
         ),
     ] = None,
