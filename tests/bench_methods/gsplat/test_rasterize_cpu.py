@@ -219,7 +219,9 @@ def test_images_and_gradients_match_a_per_pixel_loop(
 
 
 def test_sh_colours_and_several_cameras_match_the_loop_and_single_calls() -> None:
+    """Also the gradient to the poses (camera refinement), through the projection and the SH view directions."""
     scene = _with_grad(_scene(3, n_cameras=3))
+    scene["viewmats"].requires_grad_(True)
     generator = torch.Generator().manual_seed(3)
     scene["colors"] = (torch.randn(20, 16, 3, generator=generator, dtype=DTYPE) * 0.3).requires_grad_(True)
     image, alpha, meta = rasterization(**scene, width=WIDTH, height=HEIGHT, sh_degree=3)
@@ -228,7 +230,11 @@ def test_sh_colours_and_several_cameras_match_the_loop_and_single_calls() -> Non
     torch.testing.assert_close(alpha, ref_alpha)
     assert meta["n_cameras"] == 3 and meta["means2d"].shape == (3, 20, 2)
     weights = _weights(image.shape, 5)
-    torch.testing.assert_close(_grads(image, scene, weights), _grads(ref_image, scene, weights))
+    inputs = [scene[k] for k in (*PARAMETERS, "viewmats")]
+    grads = torch.autograd.grad((image * weights).sum(), inputs, retain_graph=True)
+    ref_grads = torch.autograd.grad((ref_image * weights).sum(), inputs)
+    assert float(ref_grads[-1][:, :3].abs().min()) > 0  # every pose entry matters
+    torch.testing.assert_close(grads, ref_grads)
     for c in range(3):
         single = {**scene, "viewmats": scene["viewmats"][c : c + 1], "Ks": scene["Ks"][c : c + 1]}
         one, _, _ = rasterization(**single, width=WIDTH, height=HEIGHT, sh_degree=3)
