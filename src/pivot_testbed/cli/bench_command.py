@@ -142,7 +142,10 @@ def score(
 
     cameras = read_eval_cameras(export)
     metrics = ImageMetrics(MetricSettings(lpips_net=lpips_net))  # type: ignore[arg-type]
-    scores = score_renders(export, renders, cameras, metrics)
+    with show_progress(console, transient=True) as shown:
+        scores = score_renders(
+            export, renders, cameras, metrics, progress=lambda done, total: shown.update("scored", done, total)
+        )
     table = pd.DataFrame([s.__dict__ for s in scores])
     if output.suffix == ".csv":
         output.parent.mkdir(parents=True, exist_ok=True)
