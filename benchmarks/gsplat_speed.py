@@ -13,6 +13,11 @@ least disturbed on a shared machine; the load average is printed), the median, a
 iteration. Growth: exponents of a power law fitted to the fastest seconds per iteration against N (at
 each size) and against pixels (at each N).
 
+Threads: the compiled loops use Numba's threads (all cores); the projection and SH are many small torch
+ops, for which torch's own threads cost more than they give on a 2-core machine that anything else uses
+(50k at 320x180 under a load average of 10: 0.34 CPU-s per iteration with 1 torch thread, 1.0-1.2 with
+2), so the cases run with `torch.set_num_threads(1)` unless `--torch-threads` says otherwise.
+
     .venv/bin/python benchmarks/gsplat_speed.py [--seconds 2] [--quick]
 """
 
@@ -28,6 +33,7 @@ import sys
 import time
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import torch
 
@@ -82,14 +88,15 @@ class Result:
     visible: int
 
 
-def run_case(backend: str, n: int, width: int, height: int, seconds: float) -> Result:
+def run_case(backend: str, n: int, width: int, height: int, seconds: float, torch_threads: int) -> Result:
+    torch.set_num_threads(torch_threads)
     inputs = scene(n, width, height)
     for name in ("means", "quats", "scales", "opacities", "colors"):
         inputs[name].requires_grad_(True)
     _, visible = step(inputs, width, height, backend)  # warm-up: loads the compiled kernels
     walls: list[float] = []
     start_wall, start_cpu = time.perf_counter(), time.process_time()
-    while len(walls) < 3 or time.perf_counter() - start_wall < seconds:
+    while len(walls) < 2 or time.perf_counter() - start_wall < seconds:
         before = time.perf_counter()
         step(inputs, width, height, backend)
         walls.append(time.perf_counter() - before)
@@ -98,8 +105,8 @@ def run_case(backend: str, n: int, width: int, height: int, seconds: float) -> R
     return Result(backend, n, width, height, min(walls), float(np.median(walls)), cpu, peak, visible)
 
 
-def in_subprocess(backend: str, n: int, width: int, height: int, seconds: float) -> Result:
-    command = [sys.executable, __file__, "--case", json.dumps([backend, n, width, height, seconds])]
+def in_subprocess(backend: str, n: int, width: int, height: int, seconds: float, torch_threads: int) -> Result:
+    command = [sys.executable, __file__, "--case", json.dumps([backend, n, width, height, seconds, torch_threads])]
     output = subprocess.run(command, check=True, capture_output=True, text=True).stdout
     return Result(**json.loads(output.strip().splitlines()[-1]))
 
@@ -127,6 +134,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seconds", type=float, default=2.0, help="time each case for about this long")
     parser.add_argument("--quick", action="store_true", help="10k and 50k only, no baseline (a smoke run)")
+    parser.add_argument(
+        "--torch-threads", type=int, default=1, help="torch.set_num_threads for the projection and SH (see above)"
+    )
     parser.add_argument("--case", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.case:
@@ -135,12 +145,14 @@ def main() -> None:
 
     counts = COUNTS[:2] if args.quick else COUNTS
     start = time.perf_counter()
-    results = {(n, w, h): in_subprocess("compiled", n, w, h, args.seconds) for w, h in SIZES for n in counts}
-    baseline = {} if args.quick else {c: in_subprocess("torch", *c, args.seconds) for c in BASELINE_CASES}
+    threads = args.torch_threads
+    results = {(n, w, h): in_subprocess("compiled", n, w, h, args.seconds, threads) for w, h in SIZES for n in counts}
+    baseline = {} if args.quick else {c: in_subprocess("torch", *c, args.seconds, threads) for c in BASELINE_CASES}
     agreement = check_backends_agree()
 
-    print(f"CPU rasteriser, forward + backward, SH degree 3; {os.cpu_count()} cores, "
-          f"load average {os.getloadavg()[0]:.1f} at the end; {time.perf_counter() - start:.0f} s in all")  # fmt: skip
+    print(f"CPU rasteriser, forward + backward, SH degree 3; {os.cpu_count()} cores, torch threads {threads}, "
+          f"Numba threads {numba.get_num_threads()}; load average {os.getloadavg()[0]:.1f} at the end; "
+          f"{time.perf_counter() - start:.0f} s in all")  # fmt: skip
     print()
     print("| Gaussians | image | visible | it/s | s/it best | s/it median | CPU-s/it | peak RSS MiB "
           "| torch backend s/it | ratio |")  # fmt: skip
