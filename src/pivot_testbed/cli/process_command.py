@@ -111,7 +111,10 @@ def process(
         def on_image(trajectory: str, done: int, total: int) -> None:
             shown.update(f"images {trajectory}", done, total, f"  images {trajectory}")
 
-        report = process_capture(raw, scene, config, from_stage, name, on_image, on_stage)
+        def on_step(step: str) -> None:
+            shown.update("stages", STAGES.index(Stage.SFM), len(STAGES), f"stage sfm ({step})")
+
+        report = process_capture(raw, scene, config, from_stage, name, on_image, on_stage, on_step)
         shown.update("stages", len(STAGES), len(STAGES))
     if attach_ground_truth:
         from pivot_testbed.synth.ground_truth import read_ground_truth

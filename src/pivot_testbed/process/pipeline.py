@@ -178,8 +178,13 @@ def process_capture(
     scene_name: str | None = None,
     progress: Progress | None = None,
     on_stage: Callable[[Stage], None] | None = None,
+    on_step: Callable[[str], None] | None = None,
 ) -> ProcessReport:
-    """Run (or resume) every stage; returns the final scene and what ran."""
+    """Run (or resume) every stage; returns the final scene and what ran.
+
+    `progress` follows the images of the frames stage, `on_stage` each stage as it starts, `on_step` each
+    step of the sfm stage (`features`, `matching`, `mapping`, `georegistration`) as it starts.
+    """
     config = config or ProcessConfig()
     raw = read_raw_capture(raw_dir, config.calibration_files)
     name = check_scene_name(scene_name) if scene_name is not None else default_scene_name(raw_dir, scene_dir)
@@ -193,7 +198,7 @@ def process_capture(
                 on_stage(stage)
             log.info("stage %s: start", stage.value)
             start, cpu = time.perf_counter(), time.process_time()
-            scene = _run_stage(stage, scene, raw, scene_dir, name, config, report, progress)
+            scene = _run_stage(stage, scene, raw, scene_dir, name, config, report, progress, on_step)
             report.seconds[stage.value] = time.perf_counter() - start
             report.cpu_seconds[stage.value] = time.process_time() - cpu
             state.finish(stage, scene)
@@ -227,6 +232,7 @@ def _run_stage(
     config: ProcessConfig,
     report: ProcessReport,
     progress: Progress | None,
+    on_step: Callable[[str], None] | None,
 ) -> Scene:
     if stage is Stage.FRAMES:
         scene, warnings = run_frames_stage(raw, scene_dir, scene_name, config, progress)
@@ -236,7 +242,7 @@ def _run_stage(
     if stage is Stage.MEASURED:
         return _measured_stage(scene, config)
     if stage is Stage.SFM:
-        scene, timings = run_sfm_stage(scene, scene_dir, config)
+        scene, timings = run_sfm_stage(scene, scene_dir, config, on_step)
         report.seconds.update({f"sfm.{k}": v for k, v in timings.wall_s.items()})
         report.cpu_seconds.update({f"sfm.{k}": v for k, v in timings.cpu_s.items()})
         return scene

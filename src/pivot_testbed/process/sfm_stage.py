@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,9 +43,13 @@ class SfmTimings:
 
     wall_s: dict[str, float] = field(default_factory=dict)
     cpu_s: dict[str, float] = field(default_factory=dict)
+    on_step: Callable[[str], None] | None = None
+    """Told each step's name as it starts (progress: the stage's longest minutes are inside COLMAP)."""
 
     @contextmanager
     def step(self, name: str) -> Iterator[None]:
+        if self.on_step:
+            self.on_step(name)
         wall, cpu = time.perf_counter(), time.process_time()
         try:
             yield
@@ -145,11 +149,13 @@ def check_frame(scene: Scene, result: SfmResult, sigmas: float) -> float:
     return median
 
 
-def run_sfm_stage(scene: Scene, scene_dir: Path, config: ProcessConfig) -> tuple[Scene, SfmTimings]:
+def run_sfm_stage(
+    scene: Scene, scene_dir: Path, config: ProcessConfig, on_step: Callable[[str], None] | None = None
+) -> tuple[Scene, SfmTimings]:
     """Features, matching, mapping; returns the scene with optimized poses, intrinsics and points."""
     sfm_dir = scene_dir / SFM_DIR
     cameras, images = sfm_inputs(scene)
-    timings = SfmTimings()
+    timings = SfmTimings(on_step=on_step)
     with timings.step("features"):
         camera_ids = build_database(
             sfm_dir / "database.db",
