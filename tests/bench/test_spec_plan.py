@@ -220,6 +220,15 @@ def test_an_unseen_budget_reaches_every_benchmark() -> None:
     assert preset_spec().benchmarks["BM1"].max_unseen_frames is None
 
 
+def test_a_holdout_share_reaches_every_benchmark_and_the_preset_keeps_v1s() -> None:
+    assert {b.holdout for b in preset_spec().benchmarks.values()} == {0.1}  # PIVOT v1's share
+    spec = preset_spec().with_holdout(0.45)
+    assert {(b.holdout, b.every) for b in spec.benchmarks.values()} == {(0.45, None)}
+    for share in (0.0, 1.0, -0.2):
+        with pytest.raises(ValueError, match=rf"holdout: expected a share of frames between 0 and 1 .*got {share}"):
+            preset_spec().with_holdout(share)
+
+
 def test_a_run_folder_is_the_same_spec_whatever_its_absent_trajectory_policy(tmp_path: Path) -> None:
     """The policy only decides whether resolution fails; a folder written before the field existed (or under
     the other policy) belongs to the same spec. Any other difference is another spec."""

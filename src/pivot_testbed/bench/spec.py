@@ -125,6 +125,15 @@ class Spec(_Model):
         benchmarks = {k: b.model_copy(update={"max_unseen_frames": frames}) for k, b in self.benchmarks.items()}
         return self.model_copy(update={"benchmarks": benchmarks})
 
+    def with_holdout(self, share: float) -> Spec:
+        """This spec with `share` of each training trajectory's frames held out as seen frames in every benchmark
+        (replacing `holdout` / `every`): how the demo reaches `min_paired_frames` on its short trajectories."""
+        if not 0.0 < share < 1.0:
+            raise ValueError(f"holdout: expected a share of frames between 0 and 1 (exclusive), got {share}")
+        update = {"holdout": share, "every": None}
+        benchmarks = {k: b.model_copy(update=update) for k, b in self.benchmarks.items()}
+        return self.model_copy(update={"benchmarks": benchmarks})
+
     def with_method_options(self, overrides: dict[str, dict[str, Any]]) -> Spec:
         """This spec with `overrides` merged into its method options (nested tables merged key by key)."""
         merged = {name: dict(options) for name, options in self.method_options.items()}

@@ -63,6 +63,13 @@ def run(
         int | None,
         typer.Option(help="Evaluate at most this many frames per unseen trajectory, evenly spaced.", min=1),
     ] = None,
+    holdout: Annotated[
+        float | None,
+        typer.Option(
+            help="Hold out this share of each training trajectory's frames in every benchmark (0-1).",
+            show_default=False,
+        ),
+    ] = None,
 ) -> None:
     """Run every (benchmark, scene, condition, method, seed) of a spec; finished runs are not redone."""
     from pivot_testbed.bench.methods.registry import method_by_name
@@ -80,6 +87,8 @@ def run(
     chosen = load_spec(spec)
     if max_unseen_frames is not None:
         chosen = chosen.with_unseen_budget(max_unseen_frames)
+    if holdout is not None:
+        chosen = chosen.with_holdout(holdout)
     for text in method_option or []:
         chosen = chosen.with_method_options(parse_method_option(text))
     plans = []

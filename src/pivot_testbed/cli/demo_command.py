@@ -4,7 +4,7 @@ A synthetic scene is captured (`pivot synth --preset demo`), processed (`pivot p
 ground truth attached afterwards for the TT and true-intrinsics conditions), run through BM1-BM3 with
 the built-in method and, beside it, the oracle (the true world through the same cameras: what each
 condition's camera errors cost when nothing adapts to them) (`pivot bench run all --method builtin --method oracle
---max-unseen-frames 12 --jobs 2`), and reported (`pivot bench report`). Every step resumes: a second run
+--max-unseen-frames 12 --holdout 0.45 --jobs 2`), and reported (`pivot bench report`). Every step resumes: a second run
 reuses what the first one finished.
 """
 
@@ -26,6 +26,9 @@ DEMO_METHODS = ["builtin", "oracle"]
 each condition's effect apart from the reconstruction's own errors."""
 DEMO_UNSEEN_FRAMES = 12
 """BM1 renders 12 frames of each unseen trajectory, not all (60 of the demo's 124): the demo's time budget."""
+DEMO_HOLDOUT = 0.45
+"""Share of each training trajectory held out: the demo's trajectories are short (36 frames per inward orbit),
+so PIVOT v1's 10% would leave 7 evaluation frames in BM2 / BM3; 45% gives 32, over `min_paired_frames` (30)."""
 
 
 def demo(
@@ -60,7 +63,15 @@ def demo(
     )
     methods = DEMO_METHODS + (["gsplat"] if gsplat else [])
     console.rule(f"3/4 pivot bench run all {' '.join(f'--method {m}' for m in methods)}")
-    bench_command.run("all", scene=[scene], out=runs, method=methods, jobs=jobs, max_unseen_frames=max_unseen_frames)
+    bench_command.run(
+        "all",
+        scene=[scene],
+        out=runs,
+        method=methods,
+        jobs=jobs,
+        max_unseen_frames=max_unseen_frames,
+        holdout=DEMO_HOLDOUT,
+    )
     console.rule("4/4 pivot bench report")
     bench_command.report(runs)
     console.print(f"[bold]report:[/] {runs / 'report.md'}")
