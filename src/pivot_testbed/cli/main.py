@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import typer
 
-from pivot_testbed import __version__
 from pivot_testbed.cli.lazy import LazyCommand, LazyGroup
 
 COMMANDS = {
@@ -78,6 +77,8 @@ app = typer.Typer(
 
 def _version(value: bool) -> None:
     if value:
+        from pivot_testbed import __version__
+
         typer.echo(f"pivot-testbed {__version__}")
         raise typer.Exit()
 
