@@ -328,3 +328,18 @@ def test_bad_input_is_a_clear_error(change: dict[str, object], message: str) -> 
     scene = {k: v.float() for k, v in _scene(0).items()}
     with pytest.raises(ValueError, match=message):
         rasterization(**{**scene, "width": WIDTH, "height": HEIGHT, **change})  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("sh_degree", [None, 2])
+def test_per_camera_colours_equal_single_camera_calls(sh_degree: int | None) -> None:
+    scene = _scene(7, n_cameras=2)
+    generator = torch.Generator().manual_seed(7)
+    shape = (2, 20, 3) if sh_degree is None else (2, 20, 9, 3)
+    per_camera = torch.rand(shape, generator=generator, dtype=DTYPE)
+    images, _, _ = rasterization(**{**scene, "colors": per_camera}, width=WIDTH, height=HEIGHT, sh_degree=sh_degree)
+    for c in range(2):
+        single = {**scene, "viewmats": scene["viewmats"][c : c + 1], "Ks": scene["Ks"][c : c + 1]}
+        single["colors"] = per_camera[c]
+        image, _, _ = rasterization(**single, width=WIDTH, height=HEIGHT, sh_degree=sh_degree)
+        torch.testing.assert_close(images[c], image[0])
+    assert not torch.allclose(images[0], images[1])

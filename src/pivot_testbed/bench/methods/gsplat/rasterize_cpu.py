@@ -81,11 +81,14 @@ def rasterization(
     if sh_degree is None:
         pair_colors = colors if colors.dim() == 3 else colors[None].expand(n_cameras, -1, -1)
     else:
+        # evaluated for the visible pairs only (the others are not drawn; gsplat masks them too)
         camera_centers = torch.linalg.inv(viewmats)[:, :3, 3]  # [C, 3] world
-        dirs = means[None, :, :] - camera_centers[:, None, :]
-        coeffs = colors if colors.dim() == 4 else colors[None].expand(n_cameras, -1, -1, -1)
-        pair_colors = sh_colors(sh_degree, dirs, coeffs)
-        pair_colors = torch.clamp_min(pair_colors + 0.5, 0.0) * visible[..., None]
+        pairs = torch.nonzero(visible.reshape(-1)).squeeze(1)
+        camera, gaussian = pairs // n_gaussians, pairs % n_gaussians
+        coeffs = colors[gaussian] if colors.dim() == 3 else colors[camera, gaussian]
+        shaded = torch.clamp_min(sh_colors(sh_degree, means[gaussian] - camera_centers[camera], coeffs) + 0.5, 0.0)
+        pair_colors = torch.zeros(n_cameras * n_gaussians, 3, dtype=shaded.dtype).index_put((pairs,), shaded)
+        pair_colors = pair_colors.reshape(n_cameras, n_gaussians, 3)
     depth_channel = projection.depths[..., None]
     if render_mode in ("RGB+D", "RGB+ED"):
         pair_colors = torch.cat([pair_colors, depth_channel], dim=-1)
