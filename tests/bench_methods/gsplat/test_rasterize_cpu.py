@@ -343,3 +343,26 @@ def test_per_camera_colours_equal_single_camera_calls(sh_degree: int | None) -> 
         image, _, _ = rasterization(**single, width=WIDTH, height=HEIGHT, sh_degree=sh_degree)
         torch.testing.assert_close(images[c], image[0])
     assert not torch.allclose(images[0], images[1])
+
+
+@pytest.mark.parametrize("absgrad", [False, True])
+def test_gsplat_default_strategy_reads_the_meta(absgrad: bool) -> None:
+    """gsplat's densification statistics (unpacked mode) from this rasteriser's `meta` and gradients."""
+    from gsplat.strategy import DefaultStrategy
+
+    scene = _scene(8, n=40)
+    scene["means"][:, :2] *= 3.0  # some Gaussians off the image: they must not be counted
+    params = torch.nn.ParameterDict({k: torch.nn.Parameter(scene[k].float()) for k in PARAMETERS})
+    optimizers = {k: torch.optim.Adam([{"params": v, "lr": 1e-3, "name": k}]) for k, v in params.items()}
+    strategy = DefaultStrategy(absgrad=absgrad, refine_start_iter=100)
+    state = strategy.initialize_state()
+    cameras = {"viewmats": scene["viewmats"].float(), "Ks": scene["Ks"].float()}
+    image, _, meta = rasterization(**params, **cameras, width=WIDTH, height=HEIGHT, absgrad=absgrad)
+    strategy.step_pre_backward(params, optimizers, state, 0, meta)
+    (image - 0.5).abs().mean().backward()
+    strategy.step_post_backward(params, optimizers, state, 0, meta, packed=False)
+    visible = (meta["radii"][0] > 0).all(dim=-1)
+    assert 5 < int(visible.sum()) < 40
+    assert torch.equal(state["count"], visible.float())
+    assert bool((state["grad2d"][~visible] == 0).all())
+    assert int((state["grad2d"][visible] > 0).sum()) > 0.8 * int(visible.sum())  # all but the hidden ones
