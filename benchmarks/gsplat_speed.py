@@ -13,10 +13,11 @@ least disturbed on a shared machine; the load average is printed), the median, a
 iteration. Growth: exponents of a power law fitted to the fastest seconds per iteration against N (at
 each size) and against pixels (at each N).
 
-Threads: the compiled loops use Numba's threads (all cores); the projection and SH are many small torch
-ops, for which torch's own threads cost more than they give on a 2-core machine that anything else uses
-(50k at 320x180 under a load average of 10: 0.34 CPU-s per iteration with 1 torch thread, 1.0-1.2 with
-2), so the cases run with `torch.set_num_threads(1)` unless `--torch-threads` says otherwise.
+Threads: the compiled loops run in one thread (see `_tiles_kernel.py`); the projection and SH are many
+small torch ops, for which torch's own (OpenMP) threads cost more than they give on a 2-core machine that
+anything else uses (50k at 320x180 under a load average of 10: 0.34 CPU-s per iteration with 1 torch
+thread, 1.0-1.2 with 2), so the cases run with `torch.set_num_threads(1)` unless `--torch-threads` says
+otherwise.
 
     .venv/bin/python benchmarks/gsplat_speed.py [--seconds 2] [--quick]
 """
@@ -33,7 +34,6 @@ import sys
 import time
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 import torch
 
@@ -150,9 +150,8 @@ def main() -> None:
     baseline = {} if args.quick else {c: in_subprocess("torch", *c, args.seconds, threads) for c in BASELINE_CASES}
     agreement = check_backends_agree()
 
-    print(f"CPU rasteriser, forward + backward, SH degree 3; {os.cpu_count()} cores, torch threads {threads}, "
-          f"Numba threads {numba.get_num_threads()}; load average {os.getloadavg()[0]:.1f} at the end; "
-          f"{time.perf_counter() - start:.0f} s in all")  # fmt: skip
+    print(f"CPU rasteriser, forward + backward, SH degree 3; {os.cpu_count()} cores, torch threads {threads}; "
+          f"load average {os.getloadavg()[0]:.1f} at the end; {time.perf_counter() - start:.0f} s in all")  # fmt: skip
     print()
     print("| Gaussians | image | visible | it/s | s/it best | s/it median | CPU-s/it | peak RSS MiB "
           "| torch backend s/it | ratio |")  # fmt: skip

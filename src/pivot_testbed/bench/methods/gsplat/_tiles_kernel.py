@@ -10,8 +10,11 @@ per-pixel loop's, and fragments behind opaque surfaces cost a flag test. Nothing
 The backward pass walks the list back to front from the tile's last drawn Gaussian, each pixel recovering
 its transmittance by division from the final one, as gsplat does.
 
-Tiles run in parallel (`prange`); each (tile, Gaussian) entry accumulates its own gradient, which the
-caller sums per Gaussian in a fixed order, so results do not depend on how threads split the tiles.
+The loops run in one thread: on the shared 2-core machines Numba's OpenMP threads, spinning between
+calls, made a training step up to 10x slower (10k Gaussians at 320x180: 1.2 s against 0.10-0.14 s with
+one thread, with workqueue threads or with OMP_WAIT_POLICY=PASSIVE), and at a load average of 4 two
+threads were no faster than one; `pivot bench run --jobs` gives each core a run of its own anyway. Each
+(tile, Gaussian) entry accumulates its own gradient, summed per Gaussian by the caller in a fixed order.
 `cache=True` keeps the compiled code beside this file (or in Numba's user cache), so only the first
 process compiles.
 """
@@ -43,7 +46,7 @@ def _tile_pixels(
     return x0, min(x0 + tile_px, width), camera * height + y0, camera * height + min(y0 + tile_px, height)
 
 
-@numba.njit(cache=True, nogil=True, parallel=True)
+@numba.njit(cache=True, nogil=True)
 def composite_forward(
     tile_start: NDArray[np.int64],
     entries: NDArray[np.int64],
@@ -69,7 +72,7 @@ def composite_forward(
     accumulated = np.zeros((n_pixels, n_channels))
     transmittance_out = np.ones(n_pixels)
     last_out = np.full(n_pixels, -1, dtype=np.int64)
-    for tile in numba.prange(n_tiles):
+    for tile in range(n_tiles):
         x_first, x_end, y_first, y_end = _tile_pixels(tile, tile_px, tiles_x, tiles_y, width, height)
         span = x_end - x_first
         n_tile_pixels = span * (y_end - y_first)
@@ -117,7 +120,7 @@ def composite_forward(
     return accumulated, transmittance_out, last_out
 
 
-@numba.njit(cache=True, nogil=True, parallel=True)
+@numba.njit(cache=True, nogil=True)
 def composite_backward(
     tile_start: NDArray[np.int64],
     entries: NDArray[np.int64],
@@ -141,7 +144,7 @@ def composite_backward(
     n_tiles = len(tile_start) - 1
     n_channels = colors.shape[1]
     grads = np.zeros((len(entries), 8 + n_channels))
-    for tile in numba.prange(n_tiles):
+    for tile in range(n_tiles):
         x_first, x_end, y_first, y_end = _tile_pixels(tile, tile_px, tiles_x, tiles_y, width, height)
         span = x_end - x_first
         n_tile_pixels = span * (y_end - y_first)
