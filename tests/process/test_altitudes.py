@@ -81,6 +81,18 @@ def test_one_trajectory_with_both_kinds_and_a_takeoff_height_without_relative_al
     check_altitudes([("a", [relative]), ("b", [relative])], takeoff_height_m=None)  # one datum: take-off
     check_altitudes([("a", [absolute]), ("b", [relative])], takeoff_height_m=400.0)
     no_relative = RawReadings(latitude_deg=46.5, longitude_deg=6.5, absolute_altitude_m=450.0)
-    with pytest.raises(ValueError, match="a/0: no relative altitude, which takeoff_height_m adds"):
+    with pytest.raises(
+        ValueError, match=r"a/0: no relative altitude, which takeoff_height_m \(pivot process --takeoff-height-m\) adds"
+    ):
         origin = GeodeticOrigin(latitude_deg=46.5, longitude_deg=6.5, height_m=400.0)
         measured_poses([no_relative], ["a/0"], origin, ProcessConfig().yaw_source, 1.5, 3.0, 400.0)
+
+
+def test_the_command_refuses_the_mixed_capture_naming_its_option(mixed_capture: Path, tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from pivot_testbed.cli.main import app
+
+    result = CliRunner().invoke(app, ["process", str(mixed_capture), str(tmp_path / "scene")])
+    assert result.exit_code == 2
+    assert "altitudes cannot be mixed" in result.output and "--takeoff-height-m" in result.output

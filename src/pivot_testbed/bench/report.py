@@ -67,7 +67,7 @@ def _means(rows: pd.DataFrame, by: list[str]) -> pd.DataFrame:
 
 
 ROLE_ORDER = ("seen", "unseen")
-POSE_ORDER = ("OO", "OM", "MO", "MM", "TT")
+POSE_ORDER = ("OO", "OM", "MO", "MM", "TT", "OO-evalref", "OM-evalref", "MO-evalref", "MM-evalref")
 INTRINSICS_ORDER = ("optimized", "calibrated", "true")
 """The paper's row order within each scene and method (values not listed follow, by name)."""
 UNDER_POWERED = "under-powered"

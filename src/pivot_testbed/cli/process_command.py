@@ -71,6 +71,14 @@ def process(
         list[str] | None, typer.Option(help="Explicit calibration per trajectory: TRAJECTORY=FILE (repeatable).")
     ] = None,
     utc_offset_hours: Annotated[float, typer.Option(help="The device clock's offset from UTC (hours).")] = 0.0,
+    takeoff_height_m: Annotated[
+        float | None,
+        typer.Option(
+            help="Read every frame's height as its relative altitude plus this take-off height (ellipsoidal, m): "
+            "for captures in which some trajectories carry no absolute altitude (refused otherwise).",
+            show_default=False,
+        ),
+    ] = None,
     name: Annotated[
         str | None,
         typer.Option(
@@ -102,6 +110,7 @@ def process(
         else None,
         calibration_files=_calibrations(calibration or []),
         utc_offset_hours=utc_offset_hours,
+        takeoff_height_m=takeoff_height_m,
     )
     with show_progress(console) as shown:
 

@@ -23,7 +23,7 @@ from pivot_testbed.geometry.geodesy import enu_from_geodetic
 from pivot_testbed.scene.enums import YawSource
 from pivot_testbed.scene.model import GeodeticOrigin, Pose, RawReadings
 
-TAKEOFF_OPTION = "takeoff_height_m"
+TAKEOFF_OPTION = "takeoff_height_m (pivot process --takeoff-height-m)"
 """The setting (`ProcessConfig.takeoff_height_m`) that reads every trajectory's relative altitude above it."""
 
 
