@@ -17,6 +17,7 @@ loss; nothing is written before training ends, so the run folder holds no half-t
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from collections.abc import Mapping, Sequence
@@ -41,6 +42,9 @@ SIMPLE_TRAINER_STEPS = 30_000
 """The length of gsplat's `simple_trainer` schedule, which the densification schedule is scaled from."""
 LOSS_LOG_EVERY = 25
 """`train.json` keeps the loss of every this many iterations."""
+PROGRESS_EVERY = 100
+"""Iterations between progress lines (logger `pivot_testbed.gsplat`, level INFO)."""
+log = logging.getLogger("pivot_testbed.gsplat")
 
 
 class TrainingDivergedError(ValueError):
@@ -297,6 +301,16 @@ def train_gaussians(
         last_finite = (step, value)
         if step % LOSS_LOG_EVERY == 0 or step == settings.iterations - 1:
             losses.append((step, value))
+        if step % PROGRESS_EVERY == 0:
+            elapsed = time.perf_counter() - start
+            log.info(
+                "iteration %d/%d: loss %.4f, %d Gaussians, %.0f s",
+                step,
+                settings.iterations,
+                value,
+                len(params["means"]),
+                elapsed,
+            )
         loss.backward()
         for optimizer in optimizers.values():
             optimizer.step()
