@@ -1,7 +1,8 @@
 """The gsplat method's settings: what it trains at, for how long, with how many Gaussians, on which device.
 
-Defaults are for the 2-core CPU machines (docs/gsplat.md has the measurements behind them); a GPU run
-raises `iterations`, lowers `downscale` and raises `max_gaussians`. Learning rates are gsplat's
+Defaults are for the 2-core CPU machines, measured on the demo scene's BM2 OO condition (docs/gsplat.md):
++4.0 dB PSNR over the built-in method in 9 minutes of a loaded machine. A GPU run raises `iterations`
+(simple_trainer: 30,000), lowers `downscale` and raises `max_gaussians`. Learning rates are gsplat's
 `simple_trainer` defaults (splatfacto's): `means_lr` is per unit of scene scale (the training cameras'
 spread), the others are absolute. Every field is validated when the settings are made, so a bad option is
 an error naming it before anything trains.
@@ -45,15 +46,15 @@ _LEARNING_RATES = ("means_lr", "scales_lr", "quats_lr", "opacities_lr", "sh0_lr"
 class GsplatSettings:
     """Everything that shapes the gsplat method's results (recorded with every run)."""
 
-    iterations: int = 1500
+    iterations: int = 300
     """Optimizer steps, one training image each (gsplat's batch size 1)."""
-    downscale: int = 2
+    downscale: int = 4
     """Train on images reduced by this integer factor (box average, as `pivot export --downscale`)."""
-    max_gaussians: int = 60_000
+    max_gaussians: int = 30_000
     """Budget: densification never grows the model past this many Gaussians; more initial points are subsampled."""
-    sh_degree: int = 2
+    sh_degree: int = 1
     """Largest spherical-harmonics degree of the colours (0: view-independent)."""
-    sh_degree_interval: int = 300
+    sh_degree_interval: int = 100
     """One more SH degree every this many iterations (gsplat: 1000 of 30,000), up to `sh_degree`."""
     device: Device = Device.CPU
     refine_cameras: bool = False
@@ -73,7 +74,7 @@ class GsplatSettings:
     initial_opacity: float = 0.1
     densify: bool = True
     """gsplat's `DefaultStrategy`: duplicate, split and prune (schedule scaled to `iterations`)."""
-    refine_every: int = 50
+    refine_every: int = 25
     """Densify every this many iterations (gsplat: 100, with 30,000 iterations)."""
     grow_grad2d: float = 2e-4
     """Average screen-space gradient above which a Gaussian is duplicated or split (gsplat's default)."""
