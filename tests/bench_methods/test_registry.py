@@ -40,7 +40,7 @@ def test_options_reach_the_method_and_unknown_ones_are_refused() -> None:
 
 
 def test_unknown_method_names_the_known_ones() -> None:
-    with pytest.raises(ValueError, match=r"unknown method 'gaussian-magic': known methods are builtin, nerfacto"):
+    with pytest.raises(ValueError, match=r"unknown method 'gaussian-magic': known methods are builtin, gsplat, nerf"):
         method_by_name("gaussian-magic")
 
 
