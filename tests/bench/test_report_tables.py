@@ -10,12 +10,14 @@ import pandas as pd
 import pytest
 
 from pivot_testbed.bench.report import (
+    CHAMFER_COLUMNS,
     UNDER_POWERED,
     bm1_table,
     bm2_table,
     bm3_table,
     chamfer_correlation_table,
     ordering_lines,
+    per_trajectory_table,
 )
 from pivot_testbed.bench.spec import parse_spec
 
@@ -84,6 +86,11 @@ def test_a_condition_scored_at_reference_poses_is_a_row_of_its_own() -> None:
     assert table.loc["MM", "delta_psnr"] == pytest.approx(-5.5)
     assert table.loc["MM-evalOO", "delta_psnr"] == pytest.approx(-1.0)
     assert table.loc["MM-evalOO", "paired_frames"] == 2
+    chamfer = {name: 0.0 for name in CHAMFER_COLUMNS}
+    trajectories = per_trajectory_table(pd.concat([rows, at_reference], ignore_index=True).assign(**chamfer))
+    by_condition = trajectories.set_index("condition")
+    assert by_condition.loc["MM", "frames"] == 2 and by_condition.loc["MM-evalOO", "frames"] == 2  # not pooled
+    assert by_condition.loc["MM-evalOO", "psnr"] == pytest.approx(20.0)
 
 
 def test_seeds_pair_apart_and_one_frame_has_no_interval() -> None:

@@ -205,9 +205,12 @@ CORRELATION_DISTANCE = "chamfer_trajectory_tr"
 
 
 def per_trajectory_table(rows: pd.DataFrame) -> pd.DataFrame:
+    """Means per trajectory and role of every run kind: `condition` is labelled as in BM2 (`bm2_labels`), so a
+    run scored at the reference cameras or with reused poses is a row of its own, not pooled with its sibling."""
+    labelled = rows.assign(condition=bm2_labels(rows))
     by = ["benchmark", "scene", "method", "condition", "intrinsics", "trajectory", "role"]
-    table = _means(rows, by)
-    chamfer = rows.groupby(by, sort=False)[CHAMFER_COLUMNS].first().reset_index()
+    table = _means(labelled, by)
+    chamfer = labelled.groupby(by, sort=False)[CHAMFER_COLUMNS].first().reset_index()
     return table.merge(chamfer, on=by)
 
 
