@@ -182,3 +182,26 @@ def test_ray_results_equal_local_after_a_worker_is_killed(
 
     again = run_all_ray(plans, tmp_path / "ray", address=ray_cluster)
     assert all(o.skipped for o in again)  # finished runs are never rerun
+
+
+def test_a_task_asks_for_a_gpu_only_for_a_method_that_will_use_one() -> None:
+    from dataclasses import replace
+
+    from pivot_testbed.bench.ray_executor import task_resources
+
+    spec = parse_spec(
+        'name = "t"\nmethods = ["builtin"]\n[benchmarks.BM2]\ntrain = ["orbit_inward_low"]\n'
+        'conditions = [{ poses = "OO" }]\n',
+        "gpu.toml",
+    )
+    [plan] = resolve(spec, example_scene(), Path("scene")).runs
+    gpus = {
+        (method, device): task_resources(replace(plan, method=method, method_options=options), 1.0)["num_gpus"]
+        for method, device, options in (
+            ("builtin", None, {}),
+            ("nerfacto", None, {}),
+            ("gsplat", "cpu", {}),
+            ("gsplat", "cuda", {"device": "cuda"}),
+        )
+    }
+    assert gpus == {("builtin", None): 0.0, ("nerfacto", None): 1.0, ("gsplat", "cpu"): 0.0, ("gsplat", "cuda"): 1.0}

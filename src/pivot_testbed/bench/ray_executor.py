@@ -26,8 +26,12 @@ from pivot_testbed.bench.plan import RunPlan
 from pivot_testbed.bench.runner import RunOutcome, benchmark_normalizations, run_one
 from pivot_testbed.metrics import MetricSettings
 
-GPU_METHODS = frozenset({"nerfacto", "splatfacto", "gsplat"})
-"""Methods whose task asks Ray for a GPU; every other method asks for CPUs only."""
+GPU_METHODS = frozenset({"nerfacto", "splatfacto"})
+"""Methods whose task always asks Ray for a GPU; every other method asks for CPUs only, except those in
+`GPU_WHEN_ASKED` whose options ask for CUDA."""
+GPU_WHEN_ASKED = frozenset({"gsplat"})
+"""Methods that run on the CPU by default and on a GPU with `device = "cuda"` in their options: their task asks
+for a GPU only then, so a CPU-only cluster still schedules their CPU runs."""
 
 
 LOCAL = "local"
@@ -147,7 +151,10 @@ def _connect(target: RayTarget) -> str:
 
 
 def task_resources(plan: RunPlan, cpus_per_run: float) -> dict[str, float]:
-    return {"num_cpus": cpus_per_run, "num_gpus": 1.0 if plan.method in GPU_METHODS else 0.0}
+    wants_gpu = plan.method in GPU_METHODS or (
+        plan.method in GPU_WHEN_ASKED and str(plan.method_options.get("device", "cpu")).startswith("cuda")
+    )
+    return {"num_cpus": cpus_per_run, "num_gpus": 1.0 if wants_gpu else 0.0}
 
 
 def run_all_ray(
