@@ -16,6 +16,7 @@ from pivot_testbed.geometry.camera import (
     undistort_normalized,
     unproject,
 )
+from pivot_testbed.geometry.camera_alignment import align_centres
 from pivot_testbed.geometry.dji import (
     FRD_FROM_CAM,
     dji_angles_from_rotation,
@@ -46,6 +47,7 @@ __all__ = [
     "PoseErrorArrays",
     "Similarity",
     "Summary",
+    "align_centres",
     "distort_normalized",
     "dji_angles_from_rotation",
     "enu_from_cam_rotation",
