@@ -3,15 +3,17 @@
 On a processed synthetic scene (with true intrinsics), writes copies whose calibrated intrinsics are
 ``true + scale * (calibrated - true)``, every parameter of every trajectory (scale 0: the truth, 1: the
 scene as captured), and runs BM3's OO-calibrated condition on each, plus OO-optimized once, with the
-given methods. Prints, per method and scale, the mean PSNR / SSIM / LPIPS of the held-out frames and
-the PSNR difference against optimized intrinsics, and the largest pixel displacement the calibration
-error makes in the image (on the ellipse through the edge midpoints, and halfway to it).
+given methods. Prints, per method and scale, the mean PSNR / SSIM / LPIPS of the held-out frames, the PSNR
+difference against optimized intrinsics over the paired frames with its 95% interval (Student t, the report's
+`paired_delta`), and the largest pixel displacement the calibration error makes in the image (on the ellipse
+through the edge midpoints, and halfway to it). The held-out share is the demo's (0.45: 32 paired frames on the
+demo scene) unless `--holdout` says otherwise.
 
 It separates two questions BM3 mixes: how far the calibration is off (the displacement), and how much of
 that a method absorbs by fitting its scene to the wrong camera (the gap). The oracle absorbs nothing.
 
     .venv/bin/python benchmarks/bm3_sensitivity.py SCENE [--scales 0 1 3 10] [--method builtin --method oracle]
-        [--out DIR] [--jobs 2]
+        [--method-option gsplat.iterations=300] [--holdout 0.45] [--out DIR] [--jobs 2]
 """
 
 from __future__ import annotations
@@ -25,7 +27,8 @@ import pandas as pd
 
 from pivot_testbed.bench.plan import RunPlan, resolve
 from pivot_testbed.bench.runner import claim_run_root, run_all
-from pivot_testbed.bench.spec import preset_spec
+from pivot_testbed.bench.spec import parse_method_option, preset_spec
+from pivot_testbed.bench.stats import paired_delta
 from pivot_testbed.geometry.camera import project, unproject
 from pivot_testbed.scene.enums import IntrinsicsSource
 from pivot_testbed.scene.io import load_scene, save_scene
@@ -81,11 +84,15 @@ def main() -> None:
     parser.add_argument("--method", action="append", dest="methods", help="default: builtin and oracle")
     parser.add_argument("--out", type=Path, help="work folder (default: a temporary one)")
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--holdout", type=float, default=0.45, help="held-out share (default: the demo's)")
+    parser.add_argument("--method-option", action="append", default=[], help="METHOD.KEY=VALUE, as bench run")
     args = parser.parse_args()
     methods = args.methods or ["builtin", "oracle"]
 
     out = args.out or Path(tempfile.mkdtemp(prefix="bm3-sensitivity-"))
-    spec = preset_spec().only(["BM3"])
+    spec = preset_spec().only(["BM3"]).with_holdout(args.holdout)
+    for text in args.method_option:
+        spec = spec.with_method_options(parse_method_option(text))
     claim_run_root(out / "runs", spec)
     plans: list[RunPlan] = []
     scale_of: dict[str, float] = {}
@@ -102,22 +109,28 @@ def main() -> None:
         plans.extend(run for run in runs if run.condition.intrinsics in wanted)
     outcomes = run_all(plans, out / "runs", jobs=args.jobs)
 
-    rows = []
+    rows, frames = [], {}
     for outcome in outcomes:
         table = pd.read_parquet(outcome.folder / "results.parquet")
         scale = scale_of[outcome.plan.scene_name]
+        frames[(outcome.plan.method, scale, outcome.plan.condition.intrinsics.value)] = table.set_index("frame_id")
         rows.append({**outcome.plan.key, "scale": scale, **table[["psnr", "ssim", "lpips"]].mean().to_dict()})
     results = pd.DataFrame(rows).sort_values("scale")
     print(f"BM3 on {args.scene} (OO poses; held-out frames of {', '.join(plans[0].train)}); runs in {out}")
     for method, group in results.groupby("method"):
         base = group[group.intrinsics == IntrinsicsSource.OPTIMIZED.value].iloc[0]
+        base_frames = frames[(method, base.scale, IntrinsicsSource.OPTIMIZED.value)]
         print(f"\n{method}: optimized intrinsics PSNR {base.psnr:.3f} SSIM {base.ssim:.4f} LPIPS {base.lpips:.4f}")
-        print("  calibration error   shift at 0.5 / 1.0 to the edge     PSNR (vs optimized)   SSIM     LPIPS")
+        print("  calibration error   shift at 0.5 / 1.0 to the edge   PSNR   vs optimized, 95% CI (n)   SSIM  LPIPS")
         for row in group[group.intrinsics == IntrinsicsSource.CALIBRATED.value].itertuples():
             inner, corner = displacement[row.scene]
+            calibrated = frames[(method, row.scale, IntrinsicsSource.CALIBRATED.value)]
+            shared = calibrated.index.intersection(base_frames.index)
+            delta = paired_delta(calibrated.loc[shared, "psnr"] - base_frames.loc[shared, "psnr"])
             print(
-                f"  x{row.scale:<17g} {inner:8.1f} px / {corner:5.1f} px               "
-                f"{row.psnr:7.3f} ({row.psnr - base.psnr:+6.3f})    {row.ssim:.4f}   {row.lpips:.4f}"
+                f"  x{row.scale:<17g} {inner:8.1f} px / {corner:5.1f} px   {row.psnr:7.3f}   "
+                f"{delta.estimate:+6.3f} [{delta.low:+.3f}, {delta.high:+.3f}] ({delta.n})   "
+                f"{row.ssim:.4f} {row.lpips:.4f}"
             )
 
 

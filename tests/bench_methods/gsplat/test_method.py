@@ -55,6 +55,8 @@ def test_registered_with_its_settings_recorded() -> None:
         ({"camera_lr": float("nan")}, "camera_lr"),
         ({"refine_cameras": "yes"}, "refine_cameras"),
         ({"ssim_lambda": 1.5}, "ssim_lambda"),
+        ({"torch_threads": 0}, "torch_threads"),
+        ({"torch_threads": 1.5}, "torch_threads"),
     ],
 )
 def test_a_bad_option_is_an_error_naming_it(options: dict[str, Any], named: str) -> None:

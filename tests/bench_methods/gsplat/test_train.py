@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -16,6 +17,7 @@ from pivot_testbed.bench.methods.gsplat.train import (
     TrainingDivergedError,
     downscale_image,
     render_image,
+    torch_threads,
     train_gaussians,
 )
 from pivot_testbed.bench.methods.training_views import TrainingView, read_model
@@ -110,3 +112,28 @@ def test_cuda_without_a_gpu_is_an_error_naming_the_option(gsplat_export: Path, t
     with pytest.raises(ValueError, match=r"gsplat option 'device'.*no CUDA"):
         method.train(gsplat_export, tmp_path / "work", seed=0)
     assert not (tmp_path / "work").exists()
+
+
+def test_training_uses_the_threads_option_and_restores_torchs_own(
+    gsplat_export: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The optimizer steps run with `torch_threads` threads; torch's own setting is back afterwards, also after
+    an error inside the block."""
+    outside = torch.get_num_threads()
+    torch.set_num_threads(3)  # anything but the option's value, so that restoring it is seen
+    before = torch.get_num_threads()
+    seen: list[int] = []
+    original = torch.optim.Adam.step
+
+    def recording_step(self: torch.optim.Adam, *args: Any, **kwargs: Any) -> Any:
+        seen.append(torch.get_num_threads())
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(torch.optim.Adam, "step", recording_step)
+    GsplatMethod.from_options(**{**FAST, "iterations": 2, "torch_threads": 1}).train(gsplat_export, tmp_path, 0)
+    assert seen and set(seen) == {1}
+    assert torch.get_num_threads() == before
+    with pytest.raises(RuntimeError), torch_threads(1):
+        raise RuntimeError
+    assert torch.get_num_threads() == before
+    torch.set_num_threads(outside)

@@ -45,7 +45,7 @@ class GsplatMethod:
         """Train the Gaussians on the export's training images; write them and a summary into `work_dir`."""
         import numpy as np
 
-        from pivot_testbed.bench.methods.gsplat.train import train_gaussians
+        from pivot_testbed.bench.methods.gsplat.train import torch_threads, train_gaussians
         from pivot_testbed.bench.methods.training_views import read_model, read_training_views
 
         export_dir, work_dir = Path(export_dir), Path(work_dir)
@@ -54,7 +54,8 @@ class GsplatMethod:
         points = list(model.points3D.values())
         xyz = np.array([p.xyz for p in points], dtype=np.float64).reshape(-1, 3)
         rgb = np.array([p.color for p in points], dtype=np.uint8).reshape(-1, 3)
-        result = train_gaussians(views, xyz, rgb, self.config, seed)
+        with torch_threads(self.config.torch_threads):
+            result = train_gaussians(views, xyz, rgb, self.config, seed)
         work_dir.mkdir(parents=True, exist_ok=True)
         result.gaussians.save(work_dir)
         summary = {**result.summary, "export_points": len(xyz), "settings": self.settings()}
@@ -65,10 +66,11 @@ class GsplatMethod:
         import torch
 
         from pivot_testbed.bench.methods.gsplat.model import TrainedGaussians
-        from pivot_testbed.bench.methods.gsplat.train import render_image
+        from pivot_testbed.bench.methods.gsplat.train import render_image, torch_threads
 
         device = torch.device(self.config.device.value)
         gaussians = TrainedGaussians.load(Path(work_dir)).to(device)
-        for camera in cameras:
-            image = render_image(gaussians, camera.intrinsics, camera.world_from_cam, device)
-            write_render(out_dir, camera.id, image)
+        with torch_threads(self.config.torch_threads):
+            for camera in cameras:
+                image = render_image(gaussians, camera.intrinsics, camera.world_from_cam, device)
+                write_render(out_dir, camera.id, image)

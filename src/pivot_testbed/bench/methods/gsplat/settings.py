@@ -37,6 +37,7 @@ _RANGES: dict[str, tuple[float, float]] = {
     "refine_every": (1, 1_000_000),
     "ssim_lambda": (0.0, 1.0),
     "initial_opacity": (1e-4, 1.0 - 1e-4),
+    "torch_threads": (1, 1024),
 }
 """Closed ranges of the numeric options (learning rates: positive and finite)."""
 _LEARNING_RATES = ("means_lr", "scales_lr", "quats_lr", "opacities_lr", "sh0_lr", "shn_lr", "background_lr")
@@ -57,6 +58,10 @@ class GsplatSettings:
     sh_degree_interval: int = 100
     """One more SH degree every this many iterations (gsplat: 1000 of 30,000), up to `sh_degree`."""
     device: Device = Device.CPU
+    torch_threads: int = 1
+    """Torch's CPU threads while training and rendering (`torch.set_num_threads`). One by default: the
+    projection is many small ops, and with two OpenMP threads on a 2-core machine that anything else uses,
+    their spin-waiting made a 300-step training 5.5x slower in wall time and 7.7x in CPU time (docs/gsplat.md)."""
     refine_cameras: bool = False
     """Also optimize a per-image SE(3) correction of the training poses and a per-camera focal scale."""
     camera_lr: float = 1e-3
@@ -84,7 +89,8 @@ class GsplatSettings:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float) or not low <= value <= high:
                 raise ValueError(f"gsplat option {name!r}: expected a number in [{low:g}, {high:g}], got {value!r}")
-        for name in ("iterations", "downscale", "max_gaussians", "sh_degree", "sh_degree_interval", "refine_every"):
+        integers = ("iterations", "downscale", "max_gaussians", "sh_degree", "sh_degree_interval", "refine_every")
+        for name in (*integers, "torch_threads"):
             if not isinstance(getattr(self, name), int):
                 raise ValueError(f"gsplat option {name!r}: expected an integer, got {getattr(self, name)!r}")
         for name in (*_LEARNING_RATES, "camera_lr", "grow_grad2d"):
