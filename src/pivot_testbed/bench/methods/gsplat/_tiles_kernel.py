@@ -46,6 +46,16 @@ def _tile_pixels(
     return x0, min(x0 + tile_px, width), camera * height + y0, camera * height + min(y0 + tile_px, height)
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _sigma_limit(opacity: float) -> float:
+    """A Mahalanobis term sigma beyond which opacity exp(-sigma) cannot reach the 1/255 threshold (-1 when it
+    never can): such a fragment is skipped without computing the exponential. The 1e-6 margin leaves the
+    fragments at the threshold itself to the exact test, so the skip changes no result."""
+    if opacity < _ALPHA_THRESHOLD:
+        return -1.0
+    return math.log(opacity / _ALPHA_THRESHOLD) + 1e-6
+
+
 @numba.njit(cache=True, nogil=True)
 def composite_forward(
     tile_start: NDArray[np.int64],
@@ -86,6 +96,7 @@ def composite_forward(
             mean_x, mean_y = entry_gaussians[k, 0], entry_gaussians[k, 1]
             conic_xx, conic_xy, conic_yy = entry_gaussians[k, 2], entry_gaussians[k, 3], entry_gaussians[k, 4]
             opacity = entry_gaussians[k, 5]
+            sigma_limit = _sigma_limit(opacity)
             for y in range(max(y_first, entry_boxes[k, 2]), min(y_end, entry_boxes[k, 3])):
                 dy = mean_y - (y + 0.5)
                 for x in range(max(x_first, entry_boxes[k, 0]), min(x_end, entry_boxes[k, 1])):
@@ -94,8 +105,10 @@ def composite_forward(
                         continue
                     dx = mean_x - (x + 0.5)
                     sigma = 0.5 * (conic_xx * dx * dx + conic_yy * dy * dy) + conic_xy * dx * dy
+                    if sigma < 0.0 or sigma > sigma_limit:
+                        continue
                     alpha = min(_MAX_ALPHA, opacity * math.exp(-sigma))
-                    if sigma < 0.0 or alpha < _ALPHA_THRESHOLD:
+                    if alpha < _ALPHA_THRESHOLD:
                         continue
                     after = transmittance[p] * (1.0 - alpha)
                     if after <= _MIN_TRANSMITTANCE:
@@ -169,6 +182,10 @@ def composite_backward(
             mean_x, mean_y = entry_gaussians[k, 0], entry_gaussians[k, 1]
             conic_xx, conic_xy, conic_yy = entry_gaussians[k, 2], entry_gaussians[k, 3], entry_gaussians[k, 4]
             opacity = entry_gaussians[k, 5]
+            sigma_limit = _sigma_limit(opacity)
+            # this entry's gradient, summed in locals (Numba cannot keep array cells in registers)
+            g_x = g_y = g_xx = g_xy = g_yy = g_opacity = g_abs_x = g_abs_y = 0.0
+            g_colour = np.zeros(n_channels)
             for y in range(max(y_first, entry_boxes[k, 2]), min(y_end, entry_boxes[k, 3])):
                 dy = mean_y - (y + 0.5)
                 for x in range(max(x_first, entry_boxes[k, 0]), min(x_end, entry_boxes[k, 1])):
@@ -177,29 +194,41 @@ def composite_backward(
                         continue
                     dx = mean_x - (x + 0.5)
                     sigma = 0.5 * (conic_xx * dx * dx + conic_yy * dy * dy) + conic_xy * dx * dy
+                    if sigma < 0.0 or sigma > sigma_limit:
+                        continue
                     falloff = math.exp(-sigma)
                     raw = opacity * falloff
                     alpha = min(_MAX_ALPHA, raw)
-                    if sigma < 0.0 or alpha < _ALPHA_THRESHOLD:
+                    if alpha < _ALPHA_THRESHOLD:
                         continue
                     inverse = 1.0 / (1.0 - alpha)
                     transmittance[p] *= inverse  # now the transmittance in front of this Gaussian
                     weight = alpha * transmittance[p]
                     grad_alpha_k = grad_alpha_final[p] * inverse
                     for d in range(n_channels):
-                        grads[k, 8 + d] += weight * upstream[p, d]
+                        g_colour[d] += weight * upstream[p, d]
                         grad_alpha_k += (colors[g, d] * transmittance[p] - behind[p, d] * inverse) * upstream[p, d]
                         behind[p, d] += weight * colors[g, d]
                     if raw <= _MAX_ALPHA:
                         grad_sigma = -alpha * grad_alpha_k
                         grad_x = grad_sigma * (conic_xx * dx + conic_xy * dy)
                         grad_y = grad_sigma * (conic_yy * dy + conic_xy * dx)
-                        grads[k, 0] += grad_x
-                        grads[k, 1] += grad_y
-                        grads[k, 2] += 0.5 * dx * dx * grad_sigma
-                        grads[k, 3] += dx * dy * grad_sigma
-                        grads[k, 4] += 0.5 * dy * dy * grad_sigma
-                        grads[k, 5] += falloff * grad_alpha_k
-                        grads[k, 6] += abs(grad_x)
-                        grads[k, 7] += abs(grad_y)
+                        g_x += grad_x
+                        g_y += grad_y
+                        g_xx += 0.5 * dx * dx * grad_sigma
+                        g_xy += dx * dy * grad_sigma
+                        g_yy += 0.5 * dy * dy * grad_sigma
+                        g_opacity += falloff * grad_alpha_k
+                        g_abs_x += abs(grad_x)
+                        g_abs_y += abs(grad_y)
+            grads[k, 0] = g_x
+            grads[k, 1] = g_y
+            grads[k, 2] = g_xx
+            grads[k, 3] = g_xy
+            grads[k, 4] = g_yy
+            grads[k, 5] = g_opacity
+            grads[k, 6] = g_abs_x
+            grads[k, 7] = g_abs_y
+            for d in range(n_channels):
+                grads[k, 8 + d] = g_colour[d]
     return grads

@@ -1,8 +1,10 @@
 """The gsplat method's settings: what it trains at, for how long, with how many Gaussians, on which device.
 
-Defaults are for the 2-core CPU machines, measured on the demo scene's BM2 OO condition (docs/gsplat.md):
-+4.0 dB PSNR over the built-in method in 9 minutes of a loaded machine. A GPU run raises `iterations`
-(simple_trainer: 30,000), lowers `downscale` and raises `max_gaussians`. Learning rates are gsplat's
+Defaults are for the 2-core CPU machines, chosen by measurement on the demo scene's BM2 OO condition
+(docs/gsplat.md): 500 steps at half the capture's resolution with at most 60,000 Gaussians score 25.1 dB PSNR
+and 0.405 LPIPS against the built-in method's 18.5 dB and 0.441, in about 3.5 CPU-minutes for the whole run
+(300 steps at a quarter: 22.5 dB, LPIPS 0.549; 1,000 at half: 26.4 dB, 0.330 in 6.3 CPU-minutes). A GPU run
+raises `iterations` (simple_trainer: 30,000), lowers `downscale` and raises `max_gaussians`. Learning rates are gsplat's
 `simple_trainer` defaults (splatfacto's): `means_lr` is per unit of scene scale (the training cameras'
 spread), the others are absolute. Every field is validated when the settings are made, so a bad option is
 an error naming it before anything trains.
@@ -47,11 +49,11 @@ _LEARNING_RATES = ("means_lr", "scales_lr", "quats_lr", "opacities_lr", "sh0_lr"
 class GsplatSettings:
     """Everything that shapes the gsplat method's results (recorded with every run)."""
 
-    iterations: int = 300
+    iterations: int = 500
     """Optimizer steps, one training image each (gsplat's batch size 1)."""
-    downscale: int = 4
+    downscale: int = 2
     """Train on images reduced by this integer factor (box average, as `pivot export --downscale`)."""
-    max_gaussians: int = 30_000
+    max_gaussians: int = 60_000
     """Budget: densification never grows the model past this many Gaussians; more initial points are subsampled."""
     sh_degree: int = 1
     """Largest spherical-harmonics degree of the colours (0: view-independent)."""
