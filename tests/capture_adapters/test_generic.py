@@ -115,8 +115,8 @@ def test_enu_positions_and_quaternions_convert_without_loss(tmp_path: Path) -> N
             r"poses\.csv:1: two positions given",
         ),
         (
-            "image,latitude_deg,longitude_deg,height_m\na.jpg,1,2,3\n",
-            r"poses\.csv:1: missing attitude columns: expected yaw_deg, pitch_deg, roll_deg or qw, qx, qy, qz",
+            "image,latitude_deg,longitude_deg,height_m,yaw_deg,pitch_deg\na.jpg,1,2,3,0,-90\n",
+            r"poses\.csv:1: missing column\(s\) \['roll_deg'\] of the attitude",
         ),
         (
             "image,latitude_deg,longitude_deg,height_m,yaw_deg,pitch_deg,roll_deg\na.jpg,91,2,3,0,-90,0\n",

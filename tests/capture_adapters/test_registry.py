@@ -5,24 +5,28 @@ from __future__ import annotations
 import pytest
 
 from pivot_testbed.capture import adapter_for
-from pivot_testbed.capture.dji.adapter import DJI_DEVICES, DjiAdapter
+from pivot_testbed.capture.dji.adapter import DjiAdapter
 from pivot_testbed.capture.generic import GenericAdapter
-from pivot_testbed.scene.model import DEFAULT_CAPTURE_DEVICE
 
 
-def test_every_dji_key_and_generic_have_an_adapter() -> None:
-    assert DEFAULT_CAPTURE_DEVICE in DJI_DEVICES
-    for device in DJI_DEVICES:
-        adapter = adapter_for(device)
-        assert isinstance(adapter, DjiAdapter) and adapter.name == device
+@pytest.mark.parametrize(
+    "device",
+    ["dji", "dji_drone_mini_4_pro", "dji_phantom_3", "dji_matrice_300", "dji_zenmuse_h20t", "dji_mini_2"],
+)
+def test_any_dji_key_has_the_dji_adapter(device: str) -> None:
+    adapter = adapter_for(device)
+    assert isinstance(adapter, DjiAdapter) and adapter.name == device
+
+
+def test_generic_has_its_adapter() -> None:
     generic = adapter_for("generic")
     assert isinstance(generic, GenericAdapter) and generic.name == "generic"
 
 
-def test_an_unknown_device_names_the_known_ones() -> None:
+@pytest.mark.parametrize("device", ["gopro_hero_12", "dji_", "djimini", "DJI_mini_2"])
+def test_an_unknown_device_names_the_known_ones(device: str) -> None:
     with pytest.raises(
         ValueError,
-        match=r"^unknown capture_device 'gopro_hero_12': known devices are .*dji_mavic_3.*"
-        r"generic",
+        match=rf"^unknown capture_device '{device}': known devices are dji \(or dji_<aircraft>.*\), generic$",
     ):
-        adapter_for("gopro_hero_12")
+        adapter_for(device)

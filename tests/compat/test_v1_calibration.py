@@ -124,7 +124,11 @@ _GOOD = {"camera_type": "OPENCV_FISHEYE", "w": 960, "h": 720, "fx": 400.0, "fy":
         ({"camera_type": None}, "missing key 'camera_type'"),
         ({"cy": "360.0"}, "key 'cy' must be a number"),
         ({"k2": True}, "key 'k2' must be a number"),
-        ({"camera_type": "PINHOLE"}, "key 'camera_type' is 'PINHOLE'; expected one of OPENCV, OPENCV_FISHEYE"),
+        (
+            {"camera_type": "THIN_PRISM_FISHEYE"},
+            "key 'camera_type' is 'THIN_PRISM_FISHEYE'; expected one of OPENCV, OPENCV_FISHEYE, PINHOLE, "
+            "SIMPLE_PINHOLE, SIMPLE_RADIAL",
+        ),
         ({"w": 0}, "key 'w' must be a positive image size"),
         ({"h": -720}, "key 'h' must be a positive image size"),
         ({"w": 960.5}, "key 'w' must be a whole number"),
@@ -156,11 +160,11 @@ def test_writer_refuses_what_v1_cannot_store(tmp_path: Path) -> None:
                           params=[5, 5, 5, 5, 0, 0, 0, 0, 0, 0.1, 0, 0], rms_px=1.0)  # fmt: skip
     with pytest.raises(V1CalibrationError, match="rational terms"):
         write_v1_calibration(tmp_path / "c.json", rational)
-    pinhole = Intrinsics(model=CameraModel.PINHOLE, width=10, height=10, params=[5, 5, 5, 5],
-                         source=IntrinsicsSource.CALIBRATED, rms_px=1.0)  # fmt: skip
-    with pytest.raises(V1CalibrationError, match="PINHOLE has no v1 calibration form"):
-        write_v1_calibration(tmp_path / "c.json", pinhole)
-    no_rms = pinhole.model_copy(
+    radial = Intrinsics(model=CameraModel.RADIAL, width=10, height=10, params=[5, 5, 5, 0.1, 0.01],
+                        source=IntrinsicsSource.CALIBRATED, rms_px=1.0)  # fmt: skip
+    with pytest.raises(V1CalibrationError, match="RADIAL has no calibration file form"):
+        write_v1_calibration(tmp_path / "c.json", radial)
+    no_rms = radial.model_copy(
         update={"model": CameraModel.OPENCV, "params": [5, 5, 5, 5, 0, 0, 0, 0], "rms_px": None}
     )
     with pytest.raises(V1CalibrationError, match="require an RMS"):

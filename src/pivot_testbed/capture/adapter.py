@@ -1,7 +1,9 @@
 """The device adapter interface: a trajectory's raw files -> frames with timestamps and raw readings.
 
 A new device is one module that implements `DeviceAdapter` and registers itself under its
-`capture_device` key (the value of that field in `trajectories_metadata.json`).
+`capture_device` key (the value of that field in `trajectories_metadata.json`), or under a family prefix
+(`register_adapter_family`: ``dji`` takes ``dji`` and every ``dji_<aircraft>``, so any DJI aircraft is
+named as it is without a list to keep up).
 """
 
 from __future__ import annotations
@@ -12,8 +14,9 @@ from datetime import datetime
 from pathlib import Path
 from typing import Protocol
 
+from pivot_testbed.capture.image_intrinsics import ImageCameraTags
 from pivot_testbed.scene.enums import YawSource
-from pivot_testbed.scene.model import RawReadings, TrajectoryMetadata
+from pivot_testbed.scene.model import GeodeticOrigin, RawReadings, TrajectoryMetadata
 
 
 @dataclass(frozen=True)
@@ -56,6 +59,11 @@ class TrajectoryFiles:
     """Files the device writes that carry nothing needed here (e.g. DJI .LRF proxies, thumbnails)."""
     unrecognised: list[Path]
     """Files the adapter does not know; listed in one warning by the caller."""
+    camera: ImageCameraTags | None = None
+    """The camera tags of the trajectory's first image (EXIF make and model, focal lengths, DJI calibration),
+    for the intrinsics when no calibration file is given; None where the files carry none (videos)."""
+    origin: GeodeticOrigin | None = None
+    """A scene origin the files state (the generic CSV's local ENU origin), kept as the scene's origin."""
 
 
 class DeviceAdapter(Protocol):
@@ -69,17 +77,33 @@ class DeviceAdapter(Protocol):
 
 
 _ADAPTERS: dict[str, Callable[[], DeviceAdapter]] = {}
+_FAMILIES: dict[str, Callable[[str], DeviceAdapter]] = {}
 
 
 def register_adapter(capture_device: str, factory: Callable[[], DeviceAdapter]) -> None:
     _ADAPTERS[capture_device] = factory
 
 
+def register_adapter_family(prefix: str, factory: Callable[[str], DeviceAdapter]) -> None:
+    """Register `factory(key)` for the key `prefix` itself and every key `<prefix>_<name>`."""
+    _FAMILIES[prefix] = factory
+
+
+def known_devices() -> str:
+    """The accepted keys, for messages: the exact ones and each family as `<prefix>` or `<prefix>_<anything>`."""
+    from pivot_testbed.capture import builtin_adapters  # noqa: F401  (registers the shipped adapters)
+
+    families = [f"{prefix} (or {prefix}_<aircraft>, e.g. {prefix}_matrice_300)" for prefix in sorted(_FAMILIES)]
+    return ", ".join([*families, *sorted(_ADAPTERS)]) or "none"
+
+
 def adapter_for(capture_device: str) -> DeviceAdapter:
     """The adapter registered for `capture_device` (error naming the known ones)."""
     from pivot_testbed.capture import builtin_adapters  # noqa: F401  (registers the shipped adapters)
 
-    if capture_device not in _ADAPTERS:
-        known = ", ".join(sorted(_ADAPTERS)) or "none"
-        raise ValueError(f"unknown capture_device {capture_device!r}: known devices are {known}")
-    return _ADAPTERS[capture_device]()
+    if capture_device in _ADAPTERS:
+        return _ADAPTERS[capture_device]()
+    family, separator, rest = capture_device.partition("_")
+    if family in _FAMILIES and (not separator or rest):
+        return _FAMILIES[family](capture_device)
+    raise ValueError(f"unknown capture_device {capture_device!r}: known devices are {known_devices()}")

@@ -1,6 +1,7 @@
 """The generic device adapter (``capture_device: generic``): images plus a CSV of their poses.
 
-The trajectory folder holds the images and ``poses.csv``, one row per image, in capture order::
+Users' documentation: ``docs/generic-adapter.md``. The trajectory folder holds the images and ``poses.csv``,
+one row per image, in capture order::
 
     # origin: 46.5, 7.25, 500.0
     image,east_m,north_m,up_m,qw,qx,qy,qz,timestamp
@@ -12,11 +13,18 @@ Columns (names exact; an unknown column is an error, so that a typo cannot pass)
 - the position, one of: ``latitude_deg, longitude_deg, height_m`` (WGS84, ellipsoidal height in metres),
   or ``east_m, north_m, up_m`` (local East-North-Up metres about an origin that a comment line
   ``# origin: latitude_deg, longitude_deg, height_m`` states; converted to WGS84 exactly, through pymap3d).
-- the camera attitude, one of: ``yaw_deg, pitch_deg, roll_deg`` (DJI convention: yaw clockwise from
-  north, pitch -90 = nadir, NED_from_FRD = Rz(yaw) Ry(pitch) Rx(roll)), or ``qw, qx, qy, qz`` (the
-  world_from_cam rotation, ENU world, OpenCV camera axes, scalar first, unit norm within 1e-3).
+  That origin is handed on (`TrajectoryFiles.origin`) and becomes the scene's origin, so the scene's ENU
+  coordinates are the CSV's own (not re-centred on the first, noisy, fix).
+- the camera attitude, optional, one of: ``yaw_deg, pitch_deg, roll_deg`` (DJI convention: yaw clockwise
+  from north, pitch -90 = nadir, NED_from_FRD = Rz(yaw) Ry(pitch) Rx(roll)), or ``qw, qx, qy, qz`` (the
+  world_from_cam rotation, ENU world, OpenCV camera axes, scalar first, unit norm within 1e-3). Without
+  attitude columns, or on a row whose attitude cells are all empty, the frame is position-only (its
+  measured pose has an unknown rotation, `Pose.rotation_unknown`); a row with only some of them is an error.
 - optional: ``timestamp`` (ISO 8601; without a zone it is taken at ``utc_offset_hours``),
-  ``horizontal_accuracy_m``, ``vertical_accuracy_m`` (1-sigma, metres).
+  ``horizontal_accuracy_m``, ``vertical_accuracy_m`` (1-sigma, metres), ``yaw_accuracy_deg``,
+  ``tilt_accuracy_deg`` (1-sigma of the yaw and of pitch / roll, degrees: the geo-registration's per-frame
+  attitude noise, instead of its DJI defaults). An accuracy must be > 0 (a stated 0 would be an exact
+  measurement, with an infinite weight); an empty cell means not stated (then the defaults).
 
 RawReadings has no field for a quaternion, so a quaternion is stored as the DJI angles of the same
 rotation (`dji_angles_from_rotation`): the rotation is recovered from them to rounding (at nadir, where
@@ -53,7 +61,8 @@ WGS84_COLUMNS = ("latitude_deg", "longitude_deg", "height_m")
 ENU_COLUMNS = ("east_m", "north_m", "up_m")
 ANGLE_COLUMNS = ("yaw_deg", "pitch_deg", "roll_deg")
 QUATERNION_COLUMNS = ("qw", "qx", "qy", "qz")
-OPTIONAL_COLUMNS = ("timestamp", "horizontal_accuracy_m", "vertical_accuracy_m")
+ACCURACY_COLUMNS = ("horizontal_accuracy_m", "vertical_accuracy_m", "yaw_accuracy_deg", "tilt_accuracy_deg")
+OPTIONAL_COLUMNS = ("timestamp", *ACCURACY_COLUMNS)
 _KNOWN = ("image", *WGS84_COLUMNS, *ENU_COLUMNS, *ANGLE_COLUMNS, *QUATERNION_COLUMNS, *OPTIONAL_COLUMNS)
 _QUATERNION_NORM_TOLERANCE = 1e-3
 _SYSTEM_NAMES = frozenset({".ds_store", "thumbs.db", "desktop.ini"})
@@ -82,9 +91,8 @@ class GenericAdapter:
             raise ValueError(
                 f"{table}: the CSV gives the camera's attitude only; yaw_source=flight needs an aircraft yaw"
             )
-        frames = [
-            CapturedFrame(source=row.image, raw=row.raw, timestamp=row.timestamp) for row in _read_rows(table, options)
-        ]
+        origin, rows = _read_rows(table, options)
+        frames = [CapturedFrame(source=row.image, raw=row.raw, timestamp=row.timestamp) for row in rows]
         if not frames:
             raise ValueError(f"{table}: no image row")
         used = [table, *(frame.source for frame in frames)]
@@ -96,6 +104,7 @@ class GenericAdapter:
             used=used,
             recognised=recognised,
             unrecognised=[path for path in others if path not in recognised],
+            origin=origin,
         )
 
 
@@ -127,17 +136,32 @@ class _Cells:
             raise self.error(column, f"not a finite number: {text!r}")
         return value
 
-    def optional_number(self, column: str) -> float | None:
+    def accuracy(self, column: str) -> float | None:
+        """An optional accuracy cell: None when empty, else a number > 0."""
         if not self.cells.get(column, "").strip():
             return None
         value = self.number(column)
-        if value < 0:
-            raise self.error(column, f"an accuracy must be >= 0, got {value}")
+        if value <= 0:
+            raise self.error(column, f"an accuracy must be > 0 (leave the cell empty when unknown), got {value}")
         return value
 
+    def blank(self, columns: tuple[str, ...]) -> bool:
+        """Whether every one of `columns` is empty in this row (an error when only some are)."""
+        empty = [column for column in columns if not self.cells[column].strip()]
+        if empty and len(empty) < len(columns):
+            raise self.error(empty[0], f"empty, but {[c for c in columns if c not in empty]} are not: give all or none")
+        return bool(empty)
 
-def _read_rows(table: Path, options: AdapterOptions) -> Iterator[_Row]:
+
+def _read_rows(table: Path, options: AdapterOptions) -> tuple[GeodeticOrigin | None, list[_Row]]:
+    """The CSV's stated origin (if any) and its rows."""
     origin, lines = _data_lines(table)
+    return origin, list(_rows(table, origin, lines, options))
+
+
+def _rows(
+    table: Path, origin: GeodeticOrigin | None, lines: list[tuple[int, str]], options: AdapterOptions
+) -> Iterator[_Row]:
     if not lines:
         raise ValueError(f"{table}: no header line")
     header_line, header_text = lines[0]
@@ -152,7 +176,8 @@ def _read_rows(table: Path, options: AdapterOptions) -> Iterator[_Row]:
         row = _Cells(table, line, dict(zip(header, values, strict=True)))
         image = _image(row, table.parent, seen)
         latitude, longitude, height = _position(row, position, origin)
-        yaw, pitch, roll = _attitude(row, attitude)
+        angles = None if attitude is None or row.blank(attitude) else _attitude(row, attitude)
+        yaw, pitch, roll = (None, None, None) if angles is None else angles
         raw = RawReadings(
             latitude_deg=latitude,
             longitude_deg=longitude,
@@ -160,10 +185,12 @@ def _read_rows(table: Path, options: AdapterOptions) -> Iterator[_Row]:
             gimbal_yaw_deg=yaw,
             gimbal_pitch_deg=pitch,
             gimbal_roll_deg=roll,
-            horizontal_accuracy_m=row.optional_number("horizontal_accuracy_m"),
-            vertical_accuracy_m=row.optional_number("vertical_accuracy_m"),
+            horizontal_accuracy_m=row.accuracy("horizontal_accuracy_m"),
+            vertical_accuracy_m=row.accuracy("vertical_accuracy_m"),
+            yaw_accuracy_deg=None if angles is None else row.accuracy("yaw_accuracy_deg"),
+            tilt_accuracy_deg=None if angles is None else row.accuracy("tilt_accuracy_deg"),
             position_source="csv",
-            attitude_source="csv:gimbal",
+            attitude_source=None if angles is None else "csv:gimbal",
         )
         yield _Row(image=image, raw=raw, timestamp=_timestamp(row, zone))
 
@@ -201,8 +228,8 @@ def _origin(table: Path, line: int, text: str) -> GeodeticOrigin:
 
 def _check_header(
     table: Path, line: int, header: list[str], origin: GeodeticOrigin | None
-) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    """Which position and attitude column sets the header uses."""
+) -> tuple[tuple[str, ...], tuple[str, ...] | None]:
+    """Which position and attitude column sets the header uses (attitude None: no attitude columns)."""
     unknown = [name for name in header if name not in _KNOWN]
     if unknown:
         raise ValueError(f"{table}:{line}: unknown column(s) {unknown}; the known ones are {list(_KNOWN)}")
@@ -212,7 +239,9 @@ def _check_header(
     if "image" not in header:
         raise ValueError(f"{table}:{line}: missing column 'image'")
     position = _one_set(table, line, header, "position", (WGS84_COLUMNS, ENU_COLUMNS))
-    attitude = _one_set(table, line, header, "attitude", (ANGLE_COLUMNS, QUATERNION_COLUMNS))
+    attitude_choices = (ANGLE_COLUMNS, QUATERNION_COLUMNS)
+    has_attitude = any(set(columns) & set(header) for columns in attitude_choices)
+    attitude = _one_set(table, line, header, "attitude", attitude_choices) if has_attitude else None
     if position == ENU_COLUMNS and origin is None:
         raise ValueError(f"{table}: ENU columns need a '# origin: latitude_deg, longitude_deg, height_m' line")
     return position, attitude

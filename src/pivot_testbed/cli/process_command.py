@@ -15,7 +15,7 @@ from pivot_testbed.progress import show_progress
 from pivot_testbed.scene.enums import YawSource
 from pivot_testbed.scene.io import load_scene, save_scene
 from pivot_testbed.sfm.georegister import GeoRegistrationOptions
-from pivot_testbed.sfm.mapping import MappingOptions
+from pivot_testbed.sfm.mapping import MappingOptions, RefineIntrinsics
 from pivot_testbed.sfm.matching import MatchingPlan
 
 console = Console(stderr=True)
@@ -53,6 +53,14 @@ def process(
         float,
         typer.Option(help="Model growth (frames or points) between COLMAP's global bundle adjustments (COLMAP: 1.1)."),
     ] = MappingOptions.global_ba_ratio,
+    refine_intrinsics: Annotated[
+        RefineIntrinsics,
+        typer.Option(
+            help="Intrinsics COLMAP's bundle adjustments refine: all (focal, principal point, distortion), focal "
+            "(focal only), none (held at the calibration), auto (COLMAP's focal + distortion, and a FULL_OPENCV "
+            "calibration with k4-k6 = 0, e.g. k3 != 0, held whole)."
+        ),
+    ] = RefineIntrinsics.AUTO,
     georegister: Annotated[
         bool,
         typer.Option(
@@ -68,7 +76,11 @@ def process(
         bool, typer.Option(help="--georegister also orients the model by the measured attitudes.")
     ] = True,
     calibration: Annotated[
-        list[str] | None, typer.Option(help="Explicit calibration per trajectory: TRAJECTORY=FILE (repeatable).")
+        list[str] | None,
+        typer.Option(
+            help="Explicit calibration per trajectory: TRAJECTORY=FILE (repeatable; keys in docs/calibration.md). "
+            "Without one: the capture folder's v1-named file, else the photos' own tags (DJI DewarpData, EXIF)."
+        ),
     ] = None,
     utc_offset_hours: Annotated[float, typer.Option(help="The device clock's offset from UTC (hours).")] = 0.0,
     takeoff_height_m: Annotated[
@@ -104,7 +116,7 @@ def process(
         max_image_size=max_image_size,
         max_num_features=max_num_features,
         matching=matching,
-        mapping=MappingOptions(global_ba_ratio=global_ba_ratio),
+        mapping=MappingOptions(global_ba_ratio=global_ba_ratio, refine_intrinsics=refine_intrinsics),
         georegistration=GeoRegistrationOptions(gps_correlation_time_s=gps_correlation_time_s, use_attitude=use_attitude)
         if georegister
         else None,

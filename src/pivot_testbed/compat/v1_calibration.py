@@ -5,16 +5,34 @@ A v1 file is one flat JSON object::
     {"camera_type": "OPENCV", "h": 3024, "w": 4032, "fx": ..., "fy": ..., "cx": ..., "cy": ...,
      "k1": ..., "k2": ..., "p1": ..., "p2": ..., "k3": ..., "RMS": ...}
 
-`camera_type` is `OPENCV` (distortion `k1 k2 p1 p2 k3`, OpenCV's pinhole model) or `OPENCV_FISHEYE`
-(`k1 k2 k3 k4`, OpenCV's fisheye model); `w` and `h` are the image size and `RMS` the reprojection RMS
-of the calibration, all in pixels. Keys may come in any order; unknown keys are ignored.
+`camera_type` and the keys each one needs (`V1_CAMERA_TYPES`, `V1_PINHOLE_KEYS`; documented for users in
+`docs/calibration.md`):
+
+| `camera_type`    | pinhole keys      | distortion keys      | `RMS`    |
+| ---------------- | ----------------- | -------------------- | -------- |
+| `OPENCV`         | `fx fy cx cy`     | `k1 k2 p1 p2 k3`     | required |
+| `OPENCV_FISHEYE` | `fx fy cx cy`     | `k1 k2 k3 k4`        | required |
+| `PINHOLE`        | `fx fy cx cy`     | none                 | optional |
+| `SIMPLE_PINHOLE` | `f cx cy`         | none                 | optional |
+| `SIMPLE_RADIAL`  | `f cx cy`         | `k1`                 | optional |
+
+`OPENCV` is OpenCV's pinhole model with its 5-term distortion, `OPENCV_FISHEYE` OpenCV's fisheye model;
+the other three are COLMAP's models of the same names (a calibration from another tool, or a lens known to
+be distortion-free). `w` and `h` are the image size and `RMS` the reprojection RMS of the calibration, all
+in pixels. The first two are v1's own types, whose files always carry an `RMS`; the others were added for
+calibrations from elsewhere, which may not state one (`RMS` absent or null). Keys may come in any order;
+unknown keys are ignored.
 
 Mapping to `Intrinsics` (COLMAP models, source `calibrated`, `rms_px` = `RMS`):
 
 - `OPENCV` with `k3 == 0` becomes COLMAP `OPENCV` (fx fy cx cy k1 k2 p1 p2);
 - `OPENCV` with `k3 != 0` becomes COLMAP `FULL_OPENCV` (fx fy cx cy k1 k2 p1 p2 k3 0 0 0), which is the
-  same polynomial, so nothing is lost;
-- `OPENCV_FISHEYE` becomes COLMAP `OPENCV_FISHEYE` with all four k (v1's own export dropped k4).
+  same polynomial, so nothing is lost. COLMAP has no model with exactly `k1 k2 p1 p2 k3`, and its mapper
+  frees or holds the distortion of every camera at once, never k4-k6 alone: so `pivot process` holds such
+  a camera constant by default (`sfm.mapping.RefineIntrinsics.AUTO`), which keeps k3 and keeps k4-k6 at 0;
+- `OPENCV_FISHEYE` becomes COLMAP `OPENCV_FISHEYE` with all four k (v1's own export dropped k4);
+- `PINHOLE`, `SIMPLE_PINHOLE` and `SIMPLE_RADIAL` (`k1` is COLMAP's `k`) become the COLMAP models of the
+  same names.
 
 Principal point convention. v1 calibrations come from OpenCV, where the centre of the top-left pixel is
 at (0, 0); COLMAP, and so `Intrinsics`, put it at (0.5, 0.5). Reading therefore adds half a pixel,
@@ -47,8 +65,39 @@ PIXEL_CENTRE_OFFSET = 0.5
 V1_CAMERA_TYPES: dict[str, tuple[str, ...]] = {
     "OPENCV": ("k1", "k2", "p1", "p2", "k3"),
     "OPENCV_FISHEYE": ("k1", "k2", "k3", "k4"),
+    "PINHOLE": (),
+    "SIMPLE_PINHOLE": (),
+    "SIMPLE_RADIAL": ("k1",),
 }
-"""The v1 `camera_type` values and the distortion keys each one carries."""
+"""The `camera_type` values and the distortion keys each one carries."""
+
+V1_PINHOLE_KEYS: dict[str, tuple[str, ...]] = {
+    "OPENCV": ("fx", "fy", "cx", "cy"),
+    "OPENCV_FISHEYE": ("fx", "fy", "cx", "cy"),
+    "PINHOLE": ("fx", "fy", "cx", "cy"),
+    "SIMPLE_PINHOLE": ("f", "cx", "cy"),
+    "SIMPLE_RADIAL": ("f", "cx", "cy"),
+}
+"""The pinhole keys of each `camera_type` (one focal length `f` for the SIMPLE_* models)."""
+
+RMS_REQUIRED = frozenset({"OPENCV", "OPENCV_FISHEYE"})
+"""The camera types whose files must state `RMS` (v1's own; the others may leave it out)."""
+
+
+def calibration_keys_help() -> str:
+    """One line listing every `camera_type` with its keys, for error messages."""
+    parts = []
+    for camera_type, distortion in V1_CAMERA_TYPES.items():
+        rms = "RMS" if camera_type in RMS_REQUIRED else "[RMS]"
+        parts.append(f"{camera_type}: {' '.join(('w', 'h', *V1_PINHOLE_KEYS[camera_type], *distortion, rms))}")
+    return "; ".join(parts)
+
+
+MISSING_CALIBRATION_HINT = (
+    "Give a file with `pivot process --calibration TRAJECTORY=FILE`, or put one of that name in the capture "
+    f"folder (a JSON object; keys by camera_type: {calibration_keys_help()}; docs/calibration.md)"
+)
+"""How a user supplies a calibration, for the errors that find none."""
 
 _FILE_SUFFIX = "_calibration.json"
 
@@ -99,11 +148,15 @@ def read_v1_calibration(path: str | os.PathLike[str]) -> Intrinsics:
         raise V1CalibrationError(f"{source}: key 'camera_type' is {camera_type!r}; expected one of {known}")
     width = _size(source, data, "w")
     height = _size(source, data, "h")
-    fx, fy, cx, cy = (_number(source, data, key) for key in ("fx", "fy", "cx", "cy"))
+    pinhole = {key: _number(source, data, key) for key in V1_PINHOLE_KEYS[camera_type]}
+    fx, fy = (pinhole["f"], pinhole["f"]) if "f" in pinhole else (pinhole["fx"], pinhole["fy"])
     distortion = {key: _number(source, data, key) for key in V1_CAMERA_TYPES[camera_type]}
-    rms_px = _number(source, data, "RMS")
+    optional_rms = camera_type not in RMS_REQUIRED and data.get("RMS") is None
+    rms_px = None if optional_rms else _number(source, data, "RMS")
     try:
-        return intrinsics_from_v1(camera_type, width, height, (fx, fy, cx, cy), distortion, rms_px)
+        return intrinsics_from_v1(
+            camera_type, width, height, (fx, fy, pinhole["cx"], pinhole["cy"]), distortion, rms_px
+        )
     except ValueError as error:
         raise V1CalibrationError(f"{source}: {error}") from error
 
@@ -118,9 +171,9 @@ def intrinsics_from_v1(
 ) -> Intrinsics:
     """Calibrated `Intrinsics` from v1 calibration values (the mapping described in the module docstring).
 
-    `pinhole_opencv` is fx fy cx cy with the principal point in OpenCV's convention (as v1 stores it);
-    `distortion` holds the keys `V1_CAMERA_TYPES[camera_type]` lists. Raises ValueError for an unknown
-    camera type, a missing distortion key or values `Intrinsics` rejects.
+    `pinhole_opencv` is fx fy cx cy with the principal point in OpenCV's convention (as v1 stores it; for the
+    SIMPLE_* types fx must equal fy); `distortion` holds the keys `V1_CAMERA_TYPES[camera_type]` lists.
+    Raises ValueError for an unknown camera type, a missing distortion key or values `Intrinsics` rejects.
     """
     if camera_type not in V1_CAMERA_TYPES:
         raise ValueError(f"camera type {camera_type!r}; expected one of {', '.join(V1_CAMERA_TYPES)}")
@@ -129,7 +182,15 @@ def intrinsics_from_v1(
         raise ValueError(f"{camera_type} calibration lacks distortion key(s) {', '.join(missing)}")
     fx, fy, cx, cy = pinhole_opencv
     pinhole = [fx, fy, cx + PIXEL_CENTRE_OFFSET, cy + PIXEL_CENTRE_OFFSET]
-    if camera_type == "OPENCV_FISHEYE":
+    if camera_type in ("SIMPLE_PINHOLE", "SIMPLE_RADIAL"):
+        if fx != fy:
+            raise ValueError(f"{camera_type} has one focal length, got fx={fx} and fy={fy}")
+        model = CameraModel(camera_type)
+        params = pinhole[1:] + [distortion[k] for k in V1_CAMERA_TYPES[camera_type]]
+    elif camera_type == "PINHOLE":
+        model = CameraModel.PINHOLE
+        params = pinhole
+    elif camera_type == "OPENCV_FISHEYE":
         model = CameraModel.OPENCV_FISHEYE
         params = pinhole + [distortion[k] for k in ("k1", "k2", "k3", "k4")]
     elif distortion["k3"] == 0.0:
@@ -146,6 +207,10 @@ def intrinsics_from_v1(
 def _v1_fields(intrinsics: Intrinsics) -> tuple[str, dict[str, float]]:
     """The v1 camera type and distortion keys (in file order) of `intrinsics`."""
     d = intrinsics.distortion
+    if intrinsics.model in (CameraModel.PINHOLE, CameraModel.SIMPLE_PINHOLE):
+        return intrinsics.model.value, {}
+    if intrinsics.model is CameraModel.SIMPLE_RADIAL:
+        return "SIMPLE_RADIAL", {"k1": d["k"]}
     if intrinsics.model is CameraModel.OPENCV_FISHEYE:
         return "OPENCV_FISHEYE", {k: d[k] for k in ("k1", "k2", "k3", "k4")}
     if intrinsics.model is CameraModel.OPENCV:
@@ -159,29 +224,33 @@ def _v1_fields(intrinsics: Intrinsics) -> tuple[str, dict[str, float]]:
             )
         return "OPENCV", {k: d[k] for k in ("k1", "k2", "p1", "p2", "k3")}
     raise V1CalibrationError(
-        f"camera model {intrinsics.model.value} has no v1 calibration form (use OPENCV, FULL_OPENCV or OPENCV_FISHEYE)"
+        f"camera model {intrinsics.model.value} has no calibration file form "
+        "(use OPENCV, FULL_OPENCV, OPENCV_FISHEYE, PINHOLE, SIMPLE_PINHOLE or SIMPLE_RADIAL)"
     )
 
 
 def v1_calibration_document(intrinsics: Intrinsics) -> dict[str, Any]:
     """The v1 JSON object for `intrinsics` (principal point moved to OpenCV's convention).
 
-    Raises `V1CalibrationError` for a model v1 cannot store or when `rms_px` is unknown (v1 requires `RMS`).
+    Raises `V1CalibrationError` for a model v1 cannot store or when `rms_px` is unknown for a type that
+    requires `RMS` (OPENCV, OPENCV_FISHEYE); the other types leave `RMS` out when it is unknown.
     """
     camera_type, distortion = _v1_fields(intrinsics)
-    if intrinsics.rms_px is None:
+    if intrinsics.rms_px is None and camera_type in RMS_REQUIRED:
         raise V1CalibrationError("v1 calibration files require an RMS; the intrinsics have rms_px=None")
-    return {
+    focal = {"f": intrinsics.fx} if "f" in V1_PINHOLE_KEYS[camera_type] else {"fx": intrinsics.fx, "fy": intrinsics.fy}
+    document: dict[str, Any] = {
         "camera_type": camera_type,
         "h": intrinsics.height,
         "w": intrinsics.width,
-        "fx": intrinsics.fx,
-        "fy": intrinsics.fy,
+        **focal,
         "cx": intrinsics.cx - PIXEL_CENTRE_OFFSET,
         "cy": intrinsics.cy - PIXEL_CENTRE_OFFSET,
         **distortion,
-        "RMS": intrinsics.rms_px,
     }
+    if intrinsics.rms_px is not None:
+        document["RMS"] = intrinsics.rms_px
+    return document
 
 
 def write_v1_calibration(path: str | os.PathLike[str], intrinsics: Intrinsics) -> None:
@@ -211,7 +280,8 @@ def find_v1_calibration(
 ) -> Path:
     """The path of the v1 calibration file for these capture settings in `folder`.
 
-    Raises `FileNotFoundError` naming the expected file and listing the calibration files that are there.
+    Raises `FileNotFoundError` naming the expected file, listing the calibration files that are there, and
+    saying how to give one (`--calibration TRAJECTORY=FILE`) and which keys a file holds.
     """
     directory = Path(folder)
     name = v1_calibration_name(capture_mode, aspect_ratio, lens_type)
@@ -222,4 +292,4 @@ def find_v1_calibration(
         raise FileNotFoundError(f"calibration folder {directory} does not exist (looking for {name})")
     present = sorted(p.name for p in directory.glob(f"*{_FILE_SUFFIX}"))
     listing = ", ".join(present) if present else f"no *{_FILE_SUFFIX} files"
-    raise FileNotFoundError(f"no {name} in {directory}; it has: {listing}")
+    raise FileNotFoundError(f"no {name} in {directory}; it has: {listing}. {MISSING_CALIBRATION_HINT}")

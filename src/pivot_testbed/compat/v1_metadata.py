@@ -2,7 +2,8 @@
 
 The file maps each trajectory name to its metadata: `mandatory_level`, `motion_type`, `altitude_band`,
 `path_closed`, `camera_direction`, `lens_type`, `res` ([width, height] in pixels), `aspect_ratio`,
-`capture_mode`, and, in later v1 revisions, `capture_device` (default `dji_drone_mini_4_pro`).
+`capture_mode`, and, in later v1 revisions, `capture_device` (left out: recognised from the files when the
+capture is processed, `capture.adapter.detect_device`).
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ def read_v1_metadata(path: Path) -> dict[str, TrajectoryMetadata]:
 
 
 def v1_entry(metadata: TrajectoryMetadata) -> dict[str, Any]:
-    fields = metadata.model_dump(mode="json")
+    fields = metadata.model_dump(mode="json", exclude_none=True)
     fields["res"] = list(fields.pop("resolution"))
     return fields
 

@@ -48,7 +48,8 @@ class ProcessConfig:
     utc_offset_hours: float = 0.0
     max_clock_offset_s: float = 2.0
     calibration_files: dict[str, Path] = field(default_factory=dict)
-    """Explicit calibration file per trajectory (else chosen by capture mode, aspect ratio, lens)."""
+    """Explicit calibration file per trajectory (else chosen by capture mode, aspect ratio, lens; else, for
+    photos, the intrinsics the images' own tags give: `capture.image_intrinsics`)."""
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -61,6 +62,7 @@ class ProcessConfig:
         out = asdict(self)
         out["yaw_source"] = self.yaw_source.value
         out["matching"] = self.matching.value
+        out["mapping"] = self.mapping.as_dict()
         out["georegistration"] = None if self.georegistration is None else self.georegistration.as_dict()
         out["calibration_files"] = {k: str(v) for k, v in self.calibration_files.items()}
         if self.takeoff_height_m is None:  # as before the setting existed: scenes processed then still resume

@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from pivot_testbed.capture.adapter import AdapterOptions, CapturedFrame, adapter_for
+from pivot_testbed.capture.adapter import AdapterOptions, CapturedFrame, TrajectoryFiles, adapter_for
+from pivot_testbed.capture.image_intrinsics import intrinsics_from_image
 from pivot_testbed.capture.video import decode_frames, select_video_frames
 from pivot_testbed.fsutil import atomic_write_bytes
 from pivot_testbed.process.config import ProcessConfig
@@ -113,6 +114,17 @@ def _write_images(scene_dir: Path, name: str, chosen: list[CapturedFrame], progr
     return relative
 
 
+def _scene_origin(read: list[tuple[RawTrajectory, TrajectoryFiles]], config: ProcessConfig) -> GeodeticOrigin:
+    """The origin the files state (the first trajectory that states one: a generic CSV's ENU origin), else the
+    first frame's position."""
+    for _, files in read:
+        if files.origin is not None:
+            return files.origin
+    trajectory, files = read[0]
+    first = files.frames[0]
+    return origin_from_reading(first.raw, f"{trajectory.name}: {first.source.name}", config.takeoff_height_m)
+
+
 def run_frames_stage(
     raw: RawCapture, scene_dir: Path, scene_name: str, config: ProcessConfig, progress: Progress | None = None
 ) -> tuple[Scene, list[str]]:
@@ -125,25 +137,37 @@ def run_frames_stage(
     )
     warnings: list[str] = []
     unknown = list(raw.unrecognised)
-    read = []
+    read: list[tuple[RawTrajectory, TrajectoryFiles]] = []
+    problems: list[str] = []
     for trajectory in raw.trajectories:
-        adapter = adapter_for(trajectory.metadata.capture_device)
-        files = adapter.read_trajectory(trajectory.folder, trajectory.name, trajectory.metadata, options)
-        if not files.frames:
-            raise ValueError(f"{trajectory.folder}: trajectory {trajectory.name!r} has no frames")
+        assert trajectory.metadata.capture_device is not None  # read_raw_capture fills it in
+        try:
+            adapter = adapter_for(trajectory.metadata.capture_device)
+            files = adapter.read_trajectory(trajectory.folder, trajectory.name, trajectory.metadata, options)
+            if not files.frames:
+                raise ValueError(f"{trajectory.folder}: trajectory {trajectory.name!r} has no frames")
+        except ValueError as error:  # every trajectory's problem in one error, not one per run
+            problems.append(str(error))
+            continue
         unknown.extend(files.unrecognised)
-        read.append((trajectory, files.frames))
+        read.append((trajectory, files))
+    if problems:
+        if len(problems) == 1:
+            raise ValueError(problems[0])
+        raise ValueError(f"{len(problems)} trajectories cannot be read:" + "".join(f"\n  {p}" for p in problems))
     if unknown:
         listing = ", ".join(str(p.relative_to(raw.root)) for p in unknown)
         warnings.append(f"{len(unknown)} file(s) not recognised and ignored: {listing}")
 
-    check_altitudes([(t.name, [f.raw for f in captured]) for t, captured in read], config.takeoff_height_m)
-    first = read[0][1][0]
-    origin = origin_from_reading(first.raw, f"{read[0][0].name}: {first.source.name}", config.takeoff_height_m)
+    check_altitudes([(t.name, [f.raw for f in files.frames]) for t, files in read], config.takeoff_height_m)
+    origin = _scene_origin(read, config)
     trajectories = []
-    for trajectory, captured in read:
-        chosen = _select(trajectory, captured, origin, config)
-        calibration = load_calibration(trajectory, _image_size(chosen[0]))
+    for trajectory, files in read:
+        chosen = _select(trajectory, files.frames, origin, config)
+        from_image = None if files.camera is None else intrinsics_from_image(files.camera)
+        calibration, camera = load_calibration(trajectory, _image_size(chosen[0]), from_image)
+        if files.camera is not None:
+            camera = camera.model_copy(update={"make": files.camera.make, "model": files.camera.model})
         images = _write_images(scene_dir, trajectory.name, chosen, progress)
         frames = [
             Frame(
@@ -162,6 +186,7 @@ def run_frames_stage(
                 name=trajectory.name,
                 metadata=trajectory.metadata,
                 intrinsics={IntrinsicsSource.CALIBRATED: calibration},
+                camera=camera,
                 frames=frames,
             )
         )

@@ -8,8 +8,12 @@ above the device's datum (tens or hundreds of metres), relative ones above each 
 capture in which some trajectories have an absolute altitude and others only a relative one is an error
 naming them (`check_altitudes`), unless a take-off height is stated (`takeoff_height_m`): then every
 frame's height is its relative altitude plus that height, for all trajectories alike. Orientation: DJI
-gimbal pitch and roll with the gimbal or flight yaw (`yaw_source`). Covariance: diagonal from the stated
-accuracy, else the device default.
+gimbal pitch and roll with the gimbal or flight yaw (`yaw_source`), turned half a turn about the optical
+axis where the camera is upside down (`RawReadings.camera_upside_down`). A reading without any attitude
+(`attitude_source` None, a position-only frame) gets `PLACEHOLDER_ATTITUDE_DEG` and `rotation_unknown`.
+Covariance: diagonal from the stated accuracy (`is None` decides, so a stated 0 is not replaced by the
+default; it is floored at `MIN_ACCURACY_M`, as no fix is exact and a zero variance would make the
+geo-registration's weights infinite), else the device default.
 """
 
 from __future__ import annotations
@@ -22,6 +26,11 @@ from pivot_testbed.geometry.dji import measured_world_from_cam
 from pivot_testbed.geometry.geodesy import enu_from_geodetic
 from pivot_testbed.scene.enums import YawSource
 from pivot_testbed.scene.model import GeodeticOrigin, Pose, RawReadings
+
+MIN_ACCURACY_M = 0.001
+"""Smallest position accuracy (1-sigma, m) used: a stated 0 (RTK std rounded to 0.000) becomes this."""
+PLACEHOLDER_ATTITUDE_DEG = (0.0, -90.0, 0.0)
+"""Yaw, pitch, roll of the placeholder rotation of a position-only pose: nadir, image top to the north."""
 
 TAKEOFF_OPTION = "takeoff_height_m (pivot process --takeoff-height-m)"
 """The setting (`ProcessConfig.takeoff_height_m`) that reads every trajectory's relative altitude above it."""
@@ -77,13 +86,20 @@ def origin_from_reading(raw: RawReadings, where: str, takeoff_height_m: float | 
     )
 
 
+def _position_only(raw: RawReadings) -> bool:
+    return raw.attitude_source is None and raw.gimbal_pitch_deg is None and raw.gimbal_yaw_deg is None
+
+
 def _attitude_deg(raw: RawReadings, yaw_source: YawSource, where: str) -> tuple[float, float, float]:
+    if _position_only(raw):
+        return PLACEHOLDER_ATTITUDE_DEG
+    half_turn = 180.0 if raw.camera_upside_down else 0.0
     yaw = raw.gimbal_yaw_deg if yaw_source is YawSource.GIMBAL else raw.flight_yaw_deg
     if yaw is None:
         raise ValueError(f"{where}: no {yaw_source.value} yaw reading")
     if raw.gimbal_pitch_deg is None:
         raise ValueError(f"{where}: no gimbal pitch reading")
-    return yaw, raw.gimbal_pitch_deg, raw.gimbal_roll_deg or 0.0
+    return yaw, raw.gimbal_pitch_deg, (raw.gimbal_roll_deg or 0.0) + half_turn
 
 
 def measured_poses(
@@ -110,7 +126,11 @@ def measured_poses(
     poses = measured_world_from_cam(positions_m, attitude[:, 0], attitude[:, 1], attitude[:, 2])
     out = []
     for raw, world_from_cam in zip(readings, poses, strict=True):
-        horizontal = raw.horizontal_accuracy_m or default_horizontal_accuracy_m
-        vertical = raw.vertical_accuracy_m or default_vertical_accuracy_m
-        out.append(Pose.from_matrix(world_from_cam, np.diag([horizontal**2, horizontal**2, vertical**2])))
+        horizontal = default_horizontal_accuracy_m if raw.horizontal_accuracy_m is None else raw.horizontal_accuracy_m
+        vertical = default_vertical_accuracy_m if raw.vertical_accuracy_m is None else raw.vertical_accuracy_m
+        horizontal, vertical = max(horizontal, MIN_ACCURACY_M), max(vertical, MIN_ACCURACY_M)
+        pose = Pose.from_matrix(world_from_cam, np.diag([horizontal**2, horizontal**2, vertical**2]))
+        if _position_only(raw):
+            pose.rotation_unknown = True
+        out.append(pose)
     return out

@@ -27,7 +27,7 @@ from pivot_testbed.scene.model import Pose, Scene
 from pivot_testbed.scene.points import write_points_ply
 from pivot_testbed.sfm.database import SfmCamera, SfmImage, build_database
 from pivot_testbed.sfm.georegister import GeoRegistration, GeoRegistrationOptions, georegister
-from pivot_testbed.sfm.mapping import map_incremental
+from pivot_testbed.sfm.mapping import constant_cameras, map_incremental
 from pivot_testbed.sfm.matching import match
 from pivot_testbed.sfm.results import SfmResult, read_model, transform_model
 
@@ -89,7 +89,10 @@ def georegister_poses(
 
     Only frames with a measured pose take part; a measured position without a stated covariance gets
     the identity (1 m). Capture times (for the GPS drift's correlation) are the frames' timestamps,
-    unknown where a frame has none. Attitudes are the measured orientations (always there for DJI).
+    unknown where a frame has none. Attitudes are the measured orientations, except on position-only frames
+    (`Pose.rotation_unknown`), which enter by their position only; an attitude accuracy the frame's readings
+    state (`RawReadings.yaw_accuracy_deg` / `tilt_accuracy_deg`, the generic CSV's) replaces the options'
+    white attitude noise for that frame.
     Benchmarks pass the true poses here to see how well these measurements could place a perfect model.
     """
     frames = [f for f in scene.frames() if f.id in model_poses and PoseSource.MEASURED in f.poses]
@@ -109,6 +112,16 @@ def georegister_poses(
     known = [t for t in stamps if t is not None]
     start = min(known) if known else None
     times = np.array([np.nan if t is None or start is None else (t - start).total_seconds() for t in stamps])
+    attitude_known = np.array([not f.poses[PoseSource.MEASURED].rotation_unknown for f in frames])
+    stated = [
+        (np.nan, np.nan)
+        if f.raw is None
+        else (
+            np.nan if f.raw.tilt_accuracy_deg is None else f.raw.tilt_accuracy_deg,
+            np.nan if f.raw.yaw_accuracy_deg is None else f.raw.yaw_accuracy_deg,
+        )
+        for f in frames
+    ]
     return georegister(
         model[:, :3, 3],
         measured[:, :3, 3],
@@ -118,6 +131,8 @@ def georegister_poses(
         model_rotations=model[:, :3, :3],
         measured_rotations=measured[:, :3, :3],
         options=options,
+        attitude_known=attitude_known,
+        attitude_sigmas_deg=np.array(stated, dtype=np.float64).reshape(len(frames), 2),
     )
 
 
@@ -168,12 +183,16 @@ def run_sfm_stage(
     with timings.step("matching"):
         match(sfm_dir / "database.db", config.matching, config.matching_options, seed=config.seed)
     with timings.step("mapping"):
+        held = constant_cameras(
+            config.mapping.refine_intrinsics, {camera_ids[camera.key]: camera.intrinsics for camera in cameras}
+        )
         mapping = map_incremental(
             sfm_dir / "database.db",
             scene_dir / IMAGES_DIR,
             sfm_dir / "models",
             seed=config.seed,
             options=config.mapping,
+            constant_camera_ids=held,
         )
     with timings.step("georegistration"):
         result = read_model(mapping.best_dir)

@@ -25,8 +25,13 @@ def _summary(values: list[float]) -> ErrorSummary | None:
 
 
 def _frame_errors(trajectory: Trajectory) -> None:
-    """Measured vs optimized errors on every registered frame that has both poses."""
-    frames = [f for f in trajectory.frames if f.registered and PoseSource.MEASURED in f.poses]
+    """Measured vs optimized errors on every registered frame that has both poses, and a measured rotation
+    (a position-only frame's placeholder rotation has no error to state: such a frame gets none)."""
+    frames = [
+        f
+        for f in trajectory.frames
+        if f.registered and PoseSource.MEASURED in f.poses and not f.poses[PoseSource.MEASURED].rotation_unknown
+    ]
     for frame in trajectory.frames:
         frame.errors = None
     if not frames:

@@ -32,11 +32,27 @@ class IntrinsicsSource(StrEnum):
     """Where an intrinsics record came from."""
 
     CALIBRATED = "calibrated"
-    """Physical calibration (checkerboard), independent of the scene."""
+    """Known before the scene: a physical calibration (checkerboard), or, where no calibration file was given,
+    what the images' own tags say (`Trajectory.camera.calibration_source` records which)."""
     OPTIMIZED = "optimized"
     """Refined by COLMAP on this scene."""
     TRUE = "true"
     """Ground truth; synthetic scenes only."""
+
+
+class CalibrationSource(StrEnum):
+    """Where a trajectory's `calibrated` intrinsics came from (`capture.image_intrinsics` for the last four)."""
+
+    FILE = "file"
+    """A calibration file (the capture folder's `*_calibration.json`, or `--calibration`)."""
+    DJI_DEWARP_DATA = "dji_dewarp_data"
+    """The photo's XMP `drone-dji:DewarpData` (DJI's factory calibration: focal, principal point, distortion)."""
+    DJI_CALIBRATED_FOCAL_LENGTH = "dji_calibrated_focal_length"
+    """The photo's XMP `CalibratedFocalLength` and `CalibratedOpticalCenterX/Y` (no distortion)."""
+    EXIF_FOCAL_LENGTH_SENSOR = "exif_focal_length_sensor"
+    """EXIF `FocalLength` with the camera model's sensor width (a table of DJI cameras)."""
+    EXIF_FOCAL_LENGTH_35MM = "exif_focal_length_35mm"
+    """EXIF `FocalLengthIn35mmFilm` over the image diagonal."""
 
 
 class CameraModel(StrEnum):

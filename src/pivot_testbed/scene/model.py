@@ -25,6 +25,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from pivot_testbed.scene.enums import (
     AltitudeBand,
+    CalibrationSource,
     CameraDirection,
     CameraModel,
     CaptureMode,
@@ -37,7 +38,6 @@ from pivot_testbed.scene.enums import (
 )
 
 SCHEMA_VERSION: Literal[1] = 1
-DEFAULT_CAPTURE_DEVICE = "dji_drone_mini_4_pro"
 ROTATION_TOLERANCE = 1e-5
 """Largest accepted |R^T R - I| entry and |det R - 1| of a stored rotation."""
 
@@ -126,6 +126,10 @@ class Pose(_Model):
     world_from_cam: Matrix4
     position_covariance_m2: Matrix3 | None = None
     """Covariance of the camera centre in the world frame (m^2), when the source states one."""
+    rotation_unknown: Literal[True] | None = None
+    """True on a position-only measured pose (a device that recorded no attitude, e.g. a Phantom 3 photo
+    without XMP gimbal angles): the rotation of `world_from_cam` is then a placeholder (a nadir camera, image
+    top to the north) that nothing may use as a measurement. Absent: the rotation is what the source says."""
 
     @field_validator("world_from_cam")
     @classmethod
@@ -196,6 +200,15 @@ class RawReadings(_Model):
     position_source: str | None = None
     """Which record the position came from (e.g. `xmp`, `exif`, `srt`, `flight_log`, `csv`)."""
     attitude_source: str | None = None
+    """Which record the attitude came from (e.g. `xmp:gimbal`, `csv:gimbal`); None: the device stated no
+    attitude for this frame (a position-only frame)."""
+    camera_upside_down: Literal[True] | None = None
+    """True when the camera image is upside down relative to the gimbal angles (DJI `GimbalReverse` xor
+    `CamReverse`): the measured rotation adds a half turn about the optical axis."""
+    yaw_accuracy_deg: float | None = Field(default=None, gt=0.0)
+    """1-sigma accuracy of the yaw, degrees, when the source states one (the generic CSV)."""
+    tilt_accuracy_deg: float | None = Field(default=None, gt=0.0)
+    """1-sigma accuracy of pitch and roll, degrees, when the source states one (the generic CSV)."""
 
 
 class PoseErrors(_Model):
@@ -360,7 +373,24 @@ class TrajectoryMetadata(_Model):
     """Width and height in pixels (`res` in the v1 file)."""
     aspect_ratio: str = Field(pattern=r"^\d+:\d+$")
     capture_mode: CaptureMode
-    capture_device: str = DEFAULT_CAPTURE_DEVICE
+    capture_device: str | None = None
+    """The device adapter's key: ``dji`` or any ``dji_<aircraft>`` (the DJI reader), ``generic`` (images plus
+    ``poses.csv``). Left out of the catalogue it is recognised from the files (`capture.adapter.detect_device`),
+    and the processed scene records the key that was used."""
+
+
+class CameraRecord(_Model):
+    """What is known of a trajectory's camera: where its calibrated intrinsics came from, and its EXIF name."""
+
+    calibration_source: CalibrationSource
+    calibration_file: str | None = None
+    """The calibration file's name, when `calibration_source` is `file`."""
+    calibration_size: tuple[int, int] | None = None
+    """The size (width, height, pixels) the calibration was stated at, where it differs from the images'
+    (the intrinsics were rescaled to the images)."""
+    make: str | None = None
+    model: str | None = None
+    """EXIF ``Make`` and ``Model`` of the images (DJI's ``Model`` names the camera, e.g. ``FC300S``)."""
 
 
 class ErrorSummary(_Model):
@@ -423,6 +453,8 @@ class Trajectory(_Model):
     name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
     metadata: TrajectoryMetadata
     intrinsics: dict[IntrinsicsSource, Intrinsics] = Field(default_factory=dict)
+    camera: CameraRecord | None = None
+    """The camera's calibration source and EXIF name (absent in scenes written before it was recorded)."""
     frames: list[Frame] = Field(default_factory=list)
     stats: TrajectoryStats | None = None
 

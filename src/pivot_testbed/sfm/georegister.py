@@ -188,6 +188,7 @@ class _Problem:
         model_rotations: FloatArray | None,
         measured_rotations: FloatArray | None,
         options: GeoRegistrationOptions,
+        attitude_sigmas_deg: FloatArray | None = None,
     ) -> None:
         self.x = model_centres
         self.y = measured_centres
@@ -200,7 +201,12 @@ class _Problem:
         self.names = sorted(set(self.groups))
         bias = np.radians([options.tilt_bias_sigma_deg, options.tilt_bias_sigma_deg, options.yaw_bias_sigma_deg])
         noise = np.radians([options.tilt_noise_sigma_deg, options.tilt_noise_sigma_deg, options.yaw_noise_sigma_deg])
-        self.bias_sigma, self.noise_sigma = bias, noise
+        self.bias_sigma = bias
+        self.noise_sigma = np.tile(noise, (len(model_centres), 1))
+        """(N, 3) white attitude noise per frame (tilt, tilt, yaw; radians): the options', or the stated one."""
+        if attitude_sigmas_deg is not None:
+            stated = np.radians(attitude_sigmas_deg[:, [0, 0, 1]])
+            self.noise_sigma = np.where(np.isfinite(stated), stated, self.noise_sigma)
 
     def attitude_residuals(self, rotation: FloatArray) -> FloatArray:
         """(N, 3) world-frame rotation vectors log(M_i (R Q_i)^T), radians."""
@@ -255,13 +261,13 @@ class _Problem:
             rows_j += [jz[idx[:1]], (jz[idx[1:]] - phi[:, None, None] * jz[idx[:-1]]) / norm[:, None, None]]
         if attitude_groups:
             a = self.attitude_residuals(similarity.rotation)
-            weight = np.diag(1.0 / self.noise_sigma)
             prior_weight = np.diag(1.0 / np.maximum(self.bias_sigma, 1e-12))
             groups = np.array(self.groups)
             for k, name in enumerate(attitude_groups):
                 column = n_pose + 3 * k
                 idx = np.flatnonzero((groups == name) & attitude_mask)
-                rows_r.append((a[idx] - biases[name]) / self.noise_sigma)
+                rows_r.append((a[idx] - biases[name]) / self.noise_sigma[idx])
+                weight = np.eye(3)[None] / self.noise_sigma[idx][:, :, None]  # row-wise 1 / sigma
                 block = np.zeros((len(idx), 3, columns))
                 block[:, :, 0:3] = -weight  # a(theta) ~ a - theta
                 block[:, :, column : column + 3] = -weight
@@ -322,6 +328,8 @@ def georegister(
     model_rotations: NDArray[np.floating[Any]] | None = None,
     measured_rotations: NDArray[np.floating[Any]] | None = None,
     options: GeoRegistrationOptions | None = None,
+    attitude_known: NDArray[np.bool_] | None = None,
+    attitude_sigmas_deg: NDArray[np.floating[Any]] | None = None,
 ) -> GeoRegistration:
     """Estimate `world_from_model` from the frames' measured positions (and attitudes).
 
@@ -334,6 +342,11 @@ def georegister(
         model_rotations: (N, 3, 3) world_from_cam rotations in the model frame (for the attitude term).
         measured_rotations: (N, 3, 3) measured world_from_cam rotations (ENU), or None.
         options: the error model (default `GeoRegistrationOptions()`).
+        attitude_known: (N,) False for a position-only frame (its measured rotation is a placeholder): it
+            enters the position term only. None: every frame's attitude is a measurement.
+        attitude_sigmas_deg: (N, 2) the 1-sigma white attitude noise each frame's source states (tilt, yaw;
+            degrees), NaN where it states none (then the options' `tilt/yaw_noise_sigma_deg`). None: the
+            options' for all.
 
     Raises:
         ValueError: fewer than 3 frames, malformed inputs, or a degenerate (collinear) configuration.
@@ -348,12 +361,25 @@ def georegister(
     _check_inputs(x, y, cov, groups, times, q, m)
     if len(x) < 3:
         raise ValueError(f"geo-registration needs at least 3 frames, got {len(x)}")
-    use_attitude = options.use_attitude and q is not None and m is not None
-    problem = _Problem(x, y, cov, groups, times, q, m, options)
+    known = np.ones(len(x), dtype=bool) if attitude_known is None else np.asarray(attitude_known, dtype=bool)
+    sigmas = None if attitude_sigmas_deg is None else np.asarray(attitude_sigmas_deg, dtype=np.float64)
+    if known.shape != (len(x),) or (sigmas is not None and sigmas.shape != (len(x), 2)):
+        raise ValueError("attitude_known must be (N,) and attitude_sigmas_deg (N, 2)")
+    if sigmas is not None and np.any(sigmas <= 0):
+        raise ValueError("attitude_sigmas_deg must be > 0 (NaN where unknown)")
+    use_attitude = options.use_attitude and q is not None and m is not None and bool(known.any())
+    problem = _Problem(x, y, cov, groups, times, q, m, options, sigmas)
 
-    start = _start(x, y, q, m, use_attitude, options.with_scale)
+    start = _start(
+        x,
+        y,
+        None if q is None else q[known],
+        None if m is None else m[known],
+        use_attitude,
+        options.with_scale,
+    )
     position_mask = np.ones(len(x), dtype=bool)
-    attitude_mask = np.full(len(x), use_attitude)
+    attitude_mask = np.full(len(x), use_attitude) & known
     attitude_groups = sorted({g for g, keep in zip(groups, attitude_mask, strict=True) if keep})
     rejected: list[str] = []
     if attitude_groups:

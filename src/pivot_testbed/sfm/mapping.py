@@ -3,13 +3,59 @@
 from __future__ import annotations
 
 import shutil
+from collections.abc import Collection
 from dataclasses import asdict, dataclass
+from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
 import pycolmap
 
+from pivot_testbed.scene.enums import CameraModel
+from pivot_testbed.scene.model import Intrinsics
 from pivot_testbed.sfm.colmap_log import quiet_colmap
+
+
+class RefineIntrinsics(StrEnum):
+    """Which intrinsics COLMAP's mapper refines in its bundle adjustments (`pivot process --refine-intrinsics`).
+
+    COLMAP frees or holds three groups of camera parameters for all cameras at once (focal length, principal
+    point, the model's extra = distortion parameters: `ba_refine_focal_length`, `ba_refine_principal_point`,
+    `ba_refine_extra_params`, and the same for registering an image, `abs_pose_refine_*`), or holds whole
+    cameras constant (`constant_cameras`). It cannot hold single parameters, such as the k4-k6 of a
+    `FULL_OPENCV` camera whose calibration has only k1-k3 (a v1 `OPENCV` file with k3 != 0, or DJI's
+    DewarpData): freed, those take up anything (the issue that added this: k1 -0.42 -> +49, 3 of 32 frames
+    registered). So:
+    """
+
+    AUTO = "auto"
+    """COLMAP's default (focal length and distortion refined, principal point held), as before this setting
+    existed; except that a `FULL_OPENCV` camera with k4 = k5 = k6 = 0 is held constant, its calibration kept
+    whole (k3 kept, k4-k6 at 0)."""
+    ALL = "all"
+    """Focal length, principal point and distortion refined, for every camera (k4-k6 of such a FULL_OPENCV
+    camera included)."""
+    FOCAL = "focal"
+    """Only the focal lengths; principal point and distortion held at the calibration."""
+    NONE = "none"
+    """Nothing: every camera held at its calibration (`constant_cameras`)."""
+
+
+def holds_rational_terms_at_zero(intrinsics: Intrinsics) -> bool:
+    """A FULL_OPENCV camera calibrated with k1-k3 only (k4-k6 exactly 0): `RefineIntrinsics.AUTO` holds it."""
+    if intrinsics.model is not CameraModel.FULL_OPENCV:
+        return False
+    distortion = intrinsics.distortion
+    return distortion["k4"] == distortion["k5"] == distortion["k6"] == 0.0
+
+
+def constant_cameras(refine: RefineIntrinsics, intrinsics_by_camera_id: dict[int, Intrinsics]) -> set[int]:
+    """The COLMAP camera ids `refine` holds constant."""
+    if refine is RefineIntrinsics.NONE:
+        return set(intrinsics_by_camera_id)
+    if refine is RefineIntrinsics.AUTO:
+        return {i for i, intrinsics in intrinsics_by_camera_id.items() if holds_rational_terms_at_zero(intrinsics)}
+    return set()
 
 
 @dataclass(frozen=True)
@@ -55,11 +101,22 @@ class MappingOptions:
         if self.num_threads == 0 or self.num_threads < -1:
             raise ValueError(f"MappingOptions.num_threads must be -1 or >= 1, got {self.num_threads!r}")
 
-    def as_dict(self) -> dict[str, Any]:
-        return asdict(self)
+    refine_intrinsics: RefineIntrinsics = RefineIntrinsics.AUTO
+    """Which intrinsics the bundle adjustments refine (`RefineIntrinsics`)."""
 
-    def pipeline_options(self, use_priors: bool, seed: int) -> pycolmap.IncrementalPipelineOptions:
-        """COLMAP's options for these settings (with priors: the pose-prior mapper's)."""
+    def as_dict(self) -> dict[str, Any]:
+        out = asdict(self)
+        if self.refine_intrinsics is RefineIntrinsics.AUTO:  # as before the setting existed: old scenes resume
+            del out["refine_intrinsics"]
+        else:
+            out["refine_intrinsics"] = self.refine_intrinsics.value
+        return out
+
+    def pipeline_options(
+        self, use_priors: bool, seed: int, constant_camera_ids: Collection[int] = ()
+    ) -> pycolmap.IncrementalPipelineOptions:
+        """COLMAP's options for these settings (with priors: the pose-prior mapper's); `constant_camera_ids` are
+        held constant (from `constant_cameras`)."""
         options = pycolmap.IncrementalPipelineOptions()
         options.use_prior_position = use_priors
         options.use_robust_loss_on_prior_position = use_priors
@@ -72,6 +129,16 @@ class MappingOptions:
         options.multiple_models = self.multiple_models
         options.extract_colors = self.extract_colors
         options.num_threads = self.num_threads
+        refine = self.refine_intrinsics
+        if refine is RefineIntrinsics.ALL:
+            options.ba_refine_principal_point = True
+        elif refine in (RefineIntrinsics.FOCAL, RefineIntrinsics.NONE):
+            options.ba_refine_extra_params = False
+            options.mapper.abs_pose_refine_extra_params = False
+        if refine is RefineIntrinsics.NONE:
+            options.ba_refine_focal_length = False
+            options.mapper.abs_pose_refine_focal_length = False
+        options.constant_cameras = set(constant_camera_ids)
         return options
 
 
@@ -95,13 +162,15 @@ def map_incremental(
     use_priors: bool = True,
     seed: int = 0,
     options: MappingOptions | None = None,
+    constant_camera_ids: Collection[int] = (),
 ) -> MappingResult:
-    """Run COLMAP's incremental mapper (with priors: the pose-prior mapper) into `models_dir`."""
+    """Run COLMAP's incremental mapper (with priors: the pose-prior mapper) into `models_dir`; the cameras of
+    `constant_camera_ids` keep their intrinsics."""
     quiet_colmap()
     if models_dir.exists():
         shutil.rmtree(models_dir)
     models_dir.mkdir(parents=True)
-    pipeline = (options or MappingOptions()).pipeline_options(use_priors, seed)
+    pipeline = (options or MappingOptions()).pipeline_options(use_priors, seed, constant_camera_ids)
     models = pycolmap.incremental_mapping(str(database_path), str(image_root), str(models_dir), options=pipeline)
     if not models:
         raise ValueError(

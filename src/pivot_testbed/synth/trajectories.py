@@ -127,6 +127,10 @@ _V1_ROWS: tuple[tuple[str, MandatoryLevel, MotionType, AltitudeBand, bool, Camer
 )
 
 
+SYNTH_CAPTURE_DEVICE = "dji_drone_mini_4_pro"
+"""The device the synthetic captures imitate (v1's aircraft; its files are DJI's formats)."""
+
+
 def _v1_metadata(
     row: tuple[str, MandatoryLevel, MotionType, AltitudeBand, bool, CameraDirection, LensType],
 ) -> TrajectoryMetadata:
@@ -143,6 +147,7 @@ def _v1_metadata(
         resolution=_V1_PANORAMA_RES if panorama else _V1_VIDEO_RES,
         aspect_ratio="4:3" if panorama else "16:9",
         capture_mode=_PHOTOS if photos else _VIDEO,
+        capture_device=SYNTH_CAPTURE_DEVICE,
     )
 
 

@@ -16,8 +16,27 @@ trajectory, so a broken one is an error even where no video needs it). Videos ar
 frame's time, then file name.
 
 Either way a frame must have a position and the camera attitude that ``yaw_source`` asks for (gimbal
-yaw, pitch, roll; for ``flight`` also the aircraft's yaw); both yaws are recorded when known.
-Timestamps are timezone-aware: DJI's zone-less local times get ``utc_offset_hours``.
+yaw, pitch, roll; for ``flight`` also the aircraft's yaw); both yaws are recorded when known. The one
+exception: a photo with no gimbal angle at all (the Phantom 3 Professional and Inspire 1 write no XMP
+attitude) is a position-only frame (``attitude_source`` None): its measured pose has an unknown rotation
+(`Pose.rotation_unknown`), and the geo-registration uses its position only. A photo with some gimbal angles
+but not all is an error, as before.
+
+Upside-down mounts (XMP ``GimbalReverse`` / ``CamReverse`` = 1, e.g. a Matrice's upward gimbal): the gimbal
+angles give the optical axis; an upside-down gimbal or camera turns the image 180 degrees about that axis
+(its top is then the side the angles call the bottom). Each of the two tags that is 1 is one such half turn,
+so exactly one of them gives ``RawReadings.camera_upside_down`` (the measured pose adds 180 degrees of roll),
+and both together cancel (a camera that flips its image back on a reversed gimbal). This is the convention
+derived from DJI's field descriptions ("whether the gimbal / camera is upside down"); no upward-gimbal photo
+with ground truth was available to confirm it.
+
+Timestamps are timezone-aware: the photo's own zone (EXIF ``OffsetTime*``, else the XMP ``CreateDate``'s
+offset, `read_photo_metadata`) when it states one, else DJI's zone-less local time gets ``utc_offset_hours``.
+
+The ``capture_device`` key: ``dji`` or any ``dji_<aircraft>`` (``dji_matrice_300``, ``dji_mini_2`` ...),
+registered as a family: the DJI formats are read alike, so the key names the aircraft in the metadata
+without changing the reader. The photos' EXIF ``Make``/``Model`` are handed on (`TrajectoryFiles.camera`)
+and recorded in the scene.
 
 Files: DJI sidecars that carry nothing needed here (``.LRF`` proxies, ``.THM`` thumbnails, ``.DNG`` raw
 twins of photos, JPEGs beside videos) and operating-system litter (``.DS_Store``, ``._*``,
@@ -44,19 +63,13 @@ from pivot_testbed.capture.dji.video_telemetry import (
     match_video_telemetry,
     srt_track,
 )
+from pivot_testbed.capture.image_intrinsics import ImageCameraTags
 from pivot_testbed.capture.video import VideoInfo, probe_video
 from pivot_testbed.scene.enums import CaptureMode, YawSource
 from pivot_testbed.scene.model import RawReadings, TrajectoryMetadata
 
-DJI_DEVICES = (
-    "dji_drone_mini_4_pro",
-    "dji_drone_mini_3_pro",
-    "dji_drone_air_3",
-    "dji_mavic_3",
-    "dji_phantom_4_pro",
-    "dji_phantom_3",
-)
-"""The ``capture_device`` keys this adapter is registered under (all read the same way)."""
+DJI_DEVICE_FAMILY = "dji"
+"""The ``capture_device`` family this adapter is registered under: ``dji`` and every ``dji_<aircraft>``."""
 
 PHOTO_SUFFIXES = frozenset({".jpg", ".jpeg"})
 VIDEO_SUFFIXES = frozenset({".mp4", ".mov"})
@@ -112,14 +125,36 @@ def _read_photos(folder: Path, name: str, entries: Sequence[Path], options: Adap
         used=[meta.path for meta in photo_metadata],
         recognised=recognised,
         unrecognised=[path for path in others if path not in recognised],
+        camera=camera_tags(photo_metadata[0]),
+    )
+
+
+def camera_tags(meta: PhotoMetadata) -> ImageCameraTags:
+    """The camera tags of one photo, for `intrinsics_from_image`."""
+    return ImageCameraTags(
+        where=str(meta.path),
+        width=meta.width,
+        height=meta.height,
+        capture_width=meta.capture_width,
+        capture_height=meta.capture_height,
+        make=meta.make,
+        model=meta.model,
+        focal_length_mm=meta.focal_length_mm,
+        focal_length_35mm_mm=meta.focal_length_35mm_mm,
+        dewarp_data=meta.dewarp_data,
+        dewarp_flag=meta.dewarp_flag,
+        calibrated_focal_length_px=meta.calibrated_focal_length_px,
+        calibrated_optical_center_x_px=meta.calibrated_optical_center_x_px,
+        calibrated_optical_center_y_px=meta.calibrated_optical_center_y_px,
     )
 
 
 def _photo_readings(meta: PhotoMetadata, options: AdapterOptions) -> RawReadings:
     gimbal = {"GimbalYawDegree": meta.gimbal_yaw_deg, "GimbalPitchDegree": meta.gimbal_pitch_deg,
               "GimbalRollDegree": meta.gimbal_roll_deg}  # fmt: skip
-    needed = dict(gimbal)
-    if options.yaw_source is YawSource.FLIGHT:
+    position_only = all(value is None for value in gimbal.values())
+    needed = {} if position_only else dict(gimbal)
+    if options.yaw_source is YawSource.FLIGHT and not position_only:
         needed["FlightYawDegree"] = meta.flight_yaw_deg
     missing = [f"drone-dji:{tag}" for tag, value in needed.items() if value is None]
     if missing:
@@ -142,7 +177,8 @@ def _photo_readings(meta: PhotoMetadata, options: AdapterOptions) -> RawReadings
         horizontal_accuracy_m=horizontal,
         vertical_accuracy_m=meta.rtk_std_hgt_m,
         position_source=meta.position_source,
-        attitude_source=f"xmp:{options.yaw_source.value}",
+        attitude_source=None if position_only else f"xmp:{options.yaw_source.value}",
+        camera_upside_down=True if bool(meta.gimbal_reverse) != bool(meta.cam_reverse) else None,
     )
 
 

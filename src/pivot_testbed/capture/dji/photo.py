@@ -7,6 +7,14 @@ Sources, in the order they are trusted:
   gimbal and aircraft attitude, RTK standard deviations and flag.
 - EXIF: the GPS IFD as the position fallback when the XMP has none (the Phantom 3 and other older models
   write no XMP position), the capture time, camera make and model, focal lengths.
+- The camera's calibration tags, for intrinsics without a calibration file (`capture.image_intrinsics`):
+  XMP ``DewarpData``, ``DewarpFlag``, ``CalibratedFocalLength``, ``CalibratedOpticalCenterX/Y``, and the EXIF
+  ``PixelXDimension`` / ``PixelYDimension`` they are stated at.
+- The mount: XMP ``GimbalReverse`` and ``CamReverse`` (1 = upside down; see `capture.dji.adapter`).
+
+Time zone: the EXIF ``OffsetTimeOriginal`` (or ``OffsetTime``) when present, else the offset of the XMP
+``xmp:CreateDate`` when it has a time with a zone (``2023-05-12T10:15:30+02:00``); DJI's date-only
+``CreateDate`` (``2016-06-23``) carries none, and the time stays naive (camera-local).
 
 Conventions (DJI's, kept as written): angles in degrees; yaw clockwise from north in [-180, 180];
 pitch -90 = camera looking straight down (nadir), 0 = horizon; roll positive right side down.
@@ -20,9 +28,10 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
-from datetime import datetime, timedelta, timezone
+from datetime import UTC, datetime, timedelta, timezone
 from pathlib import Path
 from typing import Any, Literal
 
@@ -57,6 +66,12 @@ class PhotoMetadata:
         make, model: EXIF camera make and model (DJI's model is the camera, e.g. ``FC300S``).
         focal_length_mm: EXIF ``FocalLength``, millimetres (the physical lens).
         focal_length_35mm_mm: EXIF ``FocalLengthIn35mmFilm``, millimetres (None where 0 = unknown).
+        capture_width, capture_height: EXIF ``PixelXDimension`` / ``PixelYDimension`` (the size the camera
+            wrote, which a downscaled copy keeps), pixels.
+        dewarp_data, dewarp_flag: XMP ``DewarpData`` (as written) and ``DewarpFlag``.
+        calibrated_focal_length_px, calibrated_optical_center_x_px, calibrated_optical_center_y_px: XMP
+            ``CalibratedFocalLength`` and ``CalibratedOpticalCenterX/Y``, pixels.
+        gimbal_reverse, cam_reverse: XMP ``GimbalReverse`` / ``CamReverse`` (True = upside down).
     """
 
     path: Path
@@ -83,6 +98,15 @@ class PhotoMetadata:
     model: str | None
     focal_length_mm: float | None
     focal_length_35mm_mm: float | None
+    capture_width: int | None = None
+    capture_height: int | None = None
+    dewarp_data: str | None = None
+    dewarp_flag: int | None = None
+    calibrated_focal_length_px: float | None = None
+    calibrated_optical_center_x_px: float | None = None
+    calibrated_optical_center_y_px: float | None = None
+    gimbal_reverse: bool | None = None
+    cam_reverse: bool | None = None
 
 
 def read_photo_metadata(path: str | os.PathLike[str]) -> PhotoMetadata:
@@ -130,13 +154,22 @@ def read_photo_metadata(path: str | os.PathLike[str]) -> PhotoMetadata:
         rtk_std_lat_m=_xmp_float(path, xmp, "RtkStdLat"),
         rtk_std_hgt_m=_xmp_float(path, xmp, "RtkStdHgt"),
         rtk_flag=_xmp_int(path, xmp, "RtkFlag"),
-        timestamp=_timestamp(path, exif_ifd),
+        timestamp=_timestamp(path, exif_ifd, xmp),
         width=width,
         height=height,
         make=_exif_text(exif.get(ExifTags.Base.Make)),
         model=_exif_text(exif.get(ExifTags.Base.Model)),
         focal_length_mm=_exif_float(path, exif_ifd, ExifTags.Base.FocalLength),
         focal_length_35mm_mm=None if focal_35 == 0 else focal_35,
+        capture_width=_exif_size(exif_ifd.get(ExifTags.Base.ExifImageWidth)),
+        capture_height=_exif_size(exif_ifd.get(ExifTags.Base.ExifImageHeight)),
+        dewarp_data=xmp.get("DewarpData"),
+        dewarp_flag=_xmp_int(path, xmp, "DewarpFlag"),
+        calibrated_focal_length_px=_xmp_float(path, xmp, "CalibratedFocalLength"),
+        calibrated_optical_center_x_px=_xmp_float(path, xmp, "CalibratedOpticalCenterX"),
+        calibrated_optical_center_y_px=_xmp_float(path, xmp, "CalibratedOpticalCenterY"),
+        gimbal_reverse=_xmp_flag(path, xmp, "GimbalReverse"),
+        cam_reverse=_xmp_flag(path, xmp, "CamReverse"),
     )
 
 
@@ -183,6 +216,15 @@ def _xmp_int(path: Path, xmp: Mapping[str, str], key: str) -> int | None:
         return int(text.strip())
     except ValueError:
         raise TelemetryError(path, f"XMP drone-dji:{key}", f"not an integer: {text!r}") from None
+
+
+def _xmp_flag(path: Path, xmp: Mapping[str, str], key: str) -> bool | None:
+    value = _xmp_int(path, xmp, key)
+    if value is None:
+        return None
+    if value not in (0, 1):
+        raise TelemetryError(path, f"XMP drone-dji:{key}", f"expected 0 or 1, got {value}")
+    return value == 1
 
 
 def _finite(path: Path, field: str, text: str) -> float:
@@ -278,7 +320,24 @@ def _exif_float(path: Path, ifd: Mapping[int, Any], tag: int) -> float | None:
     return None if value is None else _rational(path, f"EXIF {ExifTags.Base(tag).name}", value)
 
 
-def _timestamp(path: Path, exif_ifd: Mapping[int, Any]) -> datetime | None:
+def _exif_size(value: Any) -> int | None:
+    return value if isinstance(value, int) and not isinstance(value, bool) and value > 0 else None
+
+
+_XMP_ZONE = re.compile(r"T\d{2}:\d{2}(?::\d{2}(?:\.\d+)?)?(?P<zone>Z|[+-]\d{2}:\d{2})$")
+
+
+def _xmp_zone(path: Path, xmp: Mapping[str, str]) -> timezone | None:
+    """The UTC offset of the XMP ``CreateDate``, when it is a time with a zone (else None)."""
+    text = (xmp.get("CreateDate") or "").strip()
+    match = _XMP_ZONE.search(text)
+    if match is None:
+        return None
+    zone = match.group("zone")
+    return UTC if zone == "Z" else _utc_offset(path, zone, "XMP xmp:CreateDate")
+
+
+def _timestamp(path: Path, exif_ifd: Mapping[int, Any], xmp: Mapping[str, str]) -> datetime | None:
     text = _exif_text(exif_ifd.get(ExifTags.Base.DateTimeOriginal))
     if text is None:
         return None
@@ -295,13 +354,14 @@ def _timestamp(path: Path, exif_ifd: Mapping[int, Any]) -> datetime | None:
         exif_ifd.get(ExifTags.Base.OffsetTime)
     )
     if offset is not None:
-        stamp = stamp.replace(tzinfo=_utc_offset(path, offset))
-    return stamp
+        return stamp.replace(tzinfo=_utc_offset(path, offset))
+    zone = _xmp_zone(path, xmp)
+    return stamp if zone is None else stamp.replace(tzinfo=zone)
 
 
-def _utc_offset(path: Path, text: str) -> timezone:
+def _utc_offset(path: Path, text: str, field: str = "EXIF OffsetTimeOriginal") -> timezone:
     sign = {"+": 1, "-": -1}.get(text[:1])
     hours, _, minutes = text[1:].partition(":")
     if sign is None or not (hours.isdigit() and minutes.isdigit()):
-        raise TelemetryError(path, "EXIF OffsetTimeOriginal", f"not '+HH:MM': {text!r}")
+        raise TelemetryError(path, field, f"not '+HH:MM': {text!r}")
     return timezone(sign * timedelta(hours=int(hours), minutes=int(minutes)))
