@@ -62,5 +62,8 @@ def test_unknown_device_names_the_known_ones(tmp_path: Path) -> None:
     (raw / "trajectories_metadata.json").write_text(
         json.dumps({"scattered_low": {**ENTRY, "capture_device": "gopro_hero_12"}})
     )
-    with pytest.raises(ValueError, match=r"unknown capture_device 'gopro_hero_12'.*dji_drone_mini_4_pro"):
+    with pytest.raises(
+        ValueError,
+        match=r"trajectory 'scattered_low': unknown capture_device 'gopro_hero_12'.*dji \(or dji_<aircraft>.*generic",
+    ):
         process_capture(raw, tmp_path / "scene")

@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from pivot_testbed.capture.adapter import adapter_for
 from pivot_testbed.capture.builtin_adapters import detect_device
 from pivot_testbed.capture.image_intrinsics import ImageIntrinsics, rescale_intrinsics
 from pivot_testbed.compat.v1_calibration import find_v1_calibration, read_v1_calibration
@@ -72,12 +73,14 @@ def read_raw_capture(root: Path, calibration_files: dict[str, Path] | None = Non
     for name, metadata in catalogue.items():
         if name not in folders:
             continue
-        if metadata.capture_device is None:
-            try:
+        try:
+            if metadata.capture_device is None:
                 metadata = metadata.model_copy(update={"capture_device": detect_device(folders[name], name)})
-            except ValueError as error:
-                problems.append(str(error))
-                continue
+            else:
+                adapter_for(metadata.capture_device)
+        except ValueError as error:
+            problems.append(str(error) if metadata.capture_device is None else f"trajectory {name!r}: {error}")
+            continue
         calibration, why = explicit.get(name), None
         if calibration is None:
             try:
