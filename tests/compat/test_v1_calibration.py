@@ -164,9 +164,7 @@ def test_writer_refuses_what_v1_cannot_store(tmp_path: Path) -> None:
                         source=IntrinsicsSource.CALIBRATED, rms_px=1.0)  # fmt: skip
     with pytest.raises(V1CalibrationError, match="RADIAL has no calibration file form"):
         write_v1_calibration(tmp_path / "c.json", radial)
-    no_rms = radial.model_copy(
-        update={"model": CameraModel.OPENCV, "params": [5, 5, 5, 5, 0, 0, 0, 0], "rms_px": None}
-    )
+    no_rms = radial.model_copy(update={"model": CameraModel.OPENCV, "params": [5, 5, 5, 5, 0, 0, 0, 0], "rms_px": None})
     with pytest.raises(V1CalibrationError, match="require an RMS"):
         write_v1_calibration(tmp_path / "c.json", no_rms)
     assert not list(tmp_path.iterdir())
