@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pivot_testbed.distance.scene_matrix import trajectory_pose_set
 from pivot_testbed.scene.conditions import PoseCondition, select_pose
 from pivot_testbed.scene.enums import PoseSource, UnregisteredPolicy
 from pivot_testbed.scene.example import example_scene
@@ -40,3 +41,25 @@ def test_unregistered_frame_policies() -> None:
     assert chosen is not None and chosen.fell_back(condition)
     assert (chosen.translation_source, chosen.rotation_source) == (PoseSource.MEASURED, PoseSource.MEASURED)
     np.testing.assert_array_equal(chosen.world_from_cam, frame.poses[PoseSource.MEASURED].matrix)
+
+
+def test_a_position_only_measured_rotation_is_never_used() -> None:
+    scene = example_scene(frames_per_trajectory=6)
+    registered = scene.trajectories[0].frames[1]
+    unregistered = scene.trajectories[1].frames[3]
+    for frame in (registered, unregistered):
+        frame.poses[PoseSource.MEASURED].rotation_unknown = True
+    assert select_pose(registered, PoseCondition.parse("OM")) is None
+    assert select_pose(registered, PoseCondition.parse("MM")) is None
+    chosen = select_pose(registered, PoseCondition.parse("MO"))  # its measured position still serves
+    assert chosen is not None
+    np.testing.assert_array_equal(chosen.world_from_cam[:3, 3], registered.poses[PoseSource.MEASURED].position_m)
+    assert select_pose(unregistered, PoseCondition.parse("OO"), UnregisteredPolicy.FALLBACK_MEASURED) is None
+
+
+def test_position_only_measured_poses_stay_out_of_the_distances() -> None:
+    scene = example_scene(frames_per_trajectory=6)
+    trajectory = scene.trajectories[0]
+    before = len(trajectory_pose_set(trajectory, PoseSource.MEASURED))
+    trajectory.frames[2].poses[PoseSource.MEASURED].rotation_unknown = True
+    assert len(trajectory_pose_set(trajectory, PoseSource.MEASURED)) == before - 1

@@ -34,8 +34,11 @@ def scene_translation_scale_m(scene: Scene) -> float:
 
 
 def trajectory_pose_set(trajectory: Trajectory, source: PoseSource) -> PoseSet:
-    """The trajectory's poses of `source`, in frame order (frames without that source are left out)."""
-    poses = [f.poses[source].matrix for f in trajectory.frames if source in f.poses]
+    """The trajectory's poses of `source`, in frame order (frames without that source are left out, and so are
+    position-only measured poses, `Pose.rotation_unknown`: their placeholder rotation would enter r and tr)."""
+    poses = [
+        f.poses[source].matrix for f in trajectory.frames if source in f.poses and not f.poses[source].rotation_unknown
+    ]
     return PoseSet.from_poses(np.array(poses).reshape(-1, 4, 4))
 
 

@@ -3,7 +3,8 @@
 A condition is two letters, translation first: `OM` = COLMAP-optimized camera centre with the
 device-measured orientation. Frames that lack an asked-for source (an unregistered frame has no
 optimized pose) are handled by an explicit `UnregisteredPolicy`, and the choice actually made is
-returned with the pose so that consumers can record it per frame.
+returned with the pose so that consumers can record it per frame. A position-only measured pose
+(`Pose.rotation_unknown`) has no rotation to give: a condition that needs it drops the frame.
 """
 
 from __future__ import annotations
@@ -77,10 +78,13 @@ def select_pose(
     """The frame's `world_from_cam` under `condition`, or None when the policy drops the frame.
 
     With `fallback-measured`, a missing source is replaced by the measured pose for that part
-    (translation or rotation) alone; the returned sources say which was used.
+    (translation or rotation) alone; the returned sources say which was used. A rotation that would come
+    from a position-only measured pose drops the frame (its rotation is a placeholder).
     """
     translation_source = _source_for(frame, condition.translation, policy)
     rotation_source = _source_for(frame, condition.rotation, policy)
+    if rotation_source is not None and frame.poses[rotation_source].rotation_unknown:
+        rotation_source = None
     if translation_source is None or rotation_source is None:
         return None
     translation = frame.poses[translation_source].position_m
