@@ -11,9 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from PIL import Image
+from typer.testing import CliRunner
 
 from pivot_testbed.capture import AdapterOptions, adapter_for
 from pivot_testbed.capture.dji import TelemetryError
+from pivot_testbed.cli.main import app
 from pivot_testbed.geometry.dji import measured_world_from_cam
 from pivot_testbed.process.config import ProcessConfig
 from pivot_testbed.process.frames_stage import run_frames_stage
@@ -207,3 +209,18 @@ def test_unreadable_trajectories_are_reported_together(tmp_path: Path, fixtures_
     shutil.copy(fixtures_dir / "pivot_v1" / "images_camera_4_3_calibration.json", raw)
     with pytest.raises(ValueError, match=r"^2 trajectories cannot be read:\n  .*a/DJI_0001\.JPG: image: .*\n  .*b/"):
         run_frames_stage(read_raw_capture(raw), tmp_path / "scene", "s", ProcessConfig())
+
+
+def test_the_cli_reports_the_folder_problems_at_once_and_checks_refine_intrinsics(tmp_path: Path) -> None:
+    raw = _raw(tmp_path / "raw", {"a": {**ENTRY, "capture_device": "dji"}, "b": {**ENTRY, "capture_device": "dji"}})
+    (raw / "stray").mkdir()
+    result = CliRunner().invoke(app, ["process", str(raw), str(tmp_path / "scene"), "--refine-intrinsics", "none"])
+    assert result.exit_code == 2 and "Traceback" not in result.output
+    assert "2 problems with the raw capture folder" in result.output
+    assert "without a folder: a, b" in result.output and "without an entry in trajectories_metadata.json: stray" in (
+        result.output
+    )
+    result = CliRunner().invoke(app, ["process", str(raw), str(tmp_path / "scene"), "--refine-intrinsics", "most"])
+    assert result.exit_code == 2
+    words = " ".join(result.output.replace("│", " ").split())
+    assert "--refine-intrinsics" in words and "'most' is not one of 'auto', 'all', 'focal', 'none'" in words
