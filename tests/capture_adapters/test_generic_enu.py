@@ -4,9 +4,11 @@ rows, attitude accuracies reaching the geo-registration (and position-only frame
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
+import piexif
 import pytest
 from PIL import Image
 from scipy.spatial.transform import Rotation
@@ -18,7 +20,7 @@ from pivot_testbed.process.config import ProcessConfig
 from pivot_testbed.process.frames_stage import run_frames_stage
 from pivot_testbed.process.measured import MIN_ACCURACY_M, measured_poses
 from pivot_testbed.process.raw_capture import read_raw_capture
-from pivot_testbed.scene.enums import CalibrationSource, YawSource
+from pivot_testbed.scene.enums import CalibrationSource, IntrinsicsSource, YawSource
 from pivot_testbed.scene.model import GeodeticOrigin, RawReadings
 from pivot_testbed.sfm.georegister import georegister
 
@@ -60,7 +62,7 @@ def test_enu_origin_is_the_scene_origin_and_positions_are_the_csv_own(tmp_path: 
     assert trajectory.metadata.capture_device == "generic"
     assert trajectory.camera is not None and trajectory.camera.calibration_source is CalibrationSource.FILE
     assert trajectory.camera.calibration_size == (64, 48)  # the 64x48 file, rescaled to the 32x24 images
-    assert trajectory.intrinsics["calibrated"].params == [20.0, 20.0, 16.0, 12.0]  # type: ignore[index]
+    assert trajectory.intrinsics[IntrinsicsSource.CALIBRATED].params == [20.0, 20.0, 16.0, 12.0]
     readings = [frame.raw for frame in trajectory.frames]
     assert all(r is not None for r in readings)
     poses = measured_poses(
@@ -161,3 +163,26 @@ def test_attitude_inputs_are_checked() -> None:
         _georegister(x, q, y, m, attitude_known=np.ones(4, dtype=bool))
     with pytest.raises(ValueError, match="attitude_sigmas_deg must be > 0"):
         _georegister(x, q, y, m, attitude_sigmas_deg=np.zeros((5, 2)))
+
+
+def test_a_generic_camera_without_calibration_file_uses_its_exif(tmp_path: Path) -> None:
+    """A non-DJI drone's JPEG (piexif-written EXIF: make, model, 35 mm focal length) needs no calibration file."""
+    raw = tmp_path / "raw"
+    (raw / "anafi").mkdir(parents=True)
+    zeroth = {piexif.ImageIFD.Make: b"Parrot", piexif.ImageIFD.Model: b"ANAFI"}
+    lens = {piexif.ExifIFD.FocalLength: (4000, 1000), piexif.ExifIFD.FocalLengthIn35mmFilm: 23}
+    exif = piexif.dump({"0th": zeroth, "Exif": lens})
+    for i in range(2):
+        Image.new("RGB", (60, 45), (10 * i, 100, 90)).save(raw / "anafi" / f"P{i}.JPG", exif=exif)
+    rows = [f"P{i}.JPG,46.5,7.25,{500 + i}" for i in range(2)]
+    (raw / "anafi" / "poses.csv").write_text("\n".join(["image,latitude_deg,longitude_deg,height_m", *rows]) + "\n")
+    entry = {"mandatory_level": "core", "motion_type": "scattered", "altitude_band": "low", "path_closed": False,
+             "camera_direction": "nadir", "lens_type": "standard_fov", "res": [60, 45], "aspect_ratio": "4:3",
+             "capture_mode": "photos", "capture_device": "generic"}  # fmt: skip
+    (raw / "trajectories_metadata.json").write_text(json.dumps({"anafi": entry}))
+    scene, _ = run_frames_stage(read_raw_capture(raw), tmp_path / "scene", "s", ProcessConfig())
+    (trajectory,) = scene.trajectories
+    assert trajectory.camera is not None and (trajectory.camera.make, trajectory.camera.model) == ("Parrot", "ANAFI")
+    assert trajectory.camera.calibration_source is CalibrationSource.EXIF_FOCAL_LENGTH_35MM
+    intrinsics = trajectory.intrinsics[IntrinsicsSource.CALIBRATED]
+    assert intrinsics.params == pytest.approx([23 / math.hypot(36, 24) * 75.0, 30.0, 22.5, 0.0])

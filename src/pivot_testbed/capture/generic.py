@@ -26,6 +26,9 @@ Columns (names exact; an unknown column is an error, so that a typo cannot pass)
   attitude noise, instead of its DJI defaults). An accuracy must be > 0 (a stated 0 would be an exact
   measurement, with an infinite weight); an empty cell means not stated (then the defaults).
 
+Without a calibration file, the first image's EXIF focal length (with a known sensor, or its 35 mm
+equivalent) gives the intrinsics (`capture.image_intrinsics`; `TrajectoryFiles.camera`).
+
 RawReadings has no field for a quaternion, so a quaternion is stored as the DJI angles of the same
 rotation (`dji_angles_from_rotation`): the rotation is recovered from them to rounding (at nadir, where
 yaw and roll merge, as a different split of the same rotation). The camera attitude goes into the
@@ -48,6 +51,7 @@ from PIL import Image
 from scipy.spatial.transform import Rotation
 
 from pivot_testbed.capture.adapter import AdapterOptions, CapturedFrame, TrajectoryFiles
+from pivot_testbed.capture.image_intrinsics import exif_camera_tags
 from pivot_testbed.geometry.dji import dji_angles_from_rotation
 from pivot_testbed.geometry.geodesy import geodetic_from_enu
 from pivot_testbed.scene.enums import YawSource
@@ -104,6 +108,7 @@ class GenericAdapter:
             used=used,
             recognised=recognised,
             unrecognised=[path for path in others if path not in recognised],
+            camera=exif_camera_tags(frames[0].source),
             origin=origin,
         )
 

@@ -32,6 +32,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from PIL import ExifTags, Image, UnidentifiedImageError
 
 from pivot_testbed.scene.enums import CalibrationSource, CameraModel, IntrinsicsSource
 from pivot_testbed.scene.model import Intrinsics
@@ -93,6 +97,44 @@ class ImageCameraTags:
 class ImageIntrinsics:
     intrinsics: Intrinsics
     source: CalibrationSource
+
+
+def _exif_number(value: Any) -> float | None:
+    try:
+        number = float(value)
+    except (TypeError, ValueError, ZeroDivisionError):
+        return None
+    return number if math.isfinite(number) and number > 0 else None
+
+
+def _exif_text(value: Any) -> str | None:
+    if not isinstance(value, str):
+        return None
+    return value.replace("\x00", "").strip() or None
+
+
+def exif_camera_tags(path: Path) -> ImageCameraTags | None:
+    """The EXIF camera tags of any image Pillow reads (make, model, focal lengths, pixel dimensions): for
+    cameras without DJI's XMP (the generic adapter). None when the file is not a readable image."""
+    try:
+        with Image.open(path) as image:
+            width, height = image.size
+            exif = image.getexif()
+    except (OSError, UnidentifiedImageError):
+        return None
+    ifd = exif.get_ifd(ExifTags.IFD.Exif)
+    pixel_x, pixel_y = ifd.get(ExifTags.Base.ExifImageWidth), ifd.get(ExifTags.Base.ExifImageHeight)
+    return ImageCameraTags(
+        where=str(path),
+        width=width,
+        height=height,
+        capture_width=pixel_x if isinstance(pixel_x, int) and pixel_x > 0 else None,
+        capture_height=pixel_y if isinstance(pixel_y, int) and pixel_y > 0 else None,
+        make=_exif_text(exif.get(ExifTags.Base.Make)),
+        model=_exif_text(exif.get(ExifTags.Base.Model)),
+        focal_length_mm=_exif_number(ifd.get(ExifTags.Base.FocalLength)),
+        focal_length_35mm_mm=_exif_number(ifd.get(ExifTags.Base.FocalLengthIn35mmFilm)),
+    )
 
 
 def _intrinsics(model: CameraModel, width: int, height: int, params: list[float], where: str) -> Intrinsics:
