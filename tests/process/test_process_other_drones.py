@@ -60,3 +60,23 @@ def test_real_photos_without_calibration_device_or_some_attitudes(tmp_path: Path
     assert errors is not None and errors.median < 3.0
     centre = trajectory.frames[0].poses[PoseSource.MEASURED].position_m
     assert np.allclose(centre, 0.0, atol=1e-6)
+
+
+@pytest.mark.usefixtures("colmap")
+def test_a_k3_calibration_is_kept_whole_through_mapping(tmp_path: Path, fixtures_dir: Path) -> None:
+    """An OPENCV file with k3 != 0, at the photos' full 4000x2250 size: rescaled to 640x360, FULL_OPENCV with
+    k4-k6 = 0, and (`--refine-intrinsics auto`) held constant by COLMAP, so k3 stays and k4-k6 stay 0."""
+    raw = brighton_capture(fixtures_dir, tmp_path / "raw", count=10)
+    calibration = {"camera_type": "OPENCV", "w": 4000, "h": 2250, "fx": 2340.0, "fy": 2340.0, "cx": 1999.5,
+                   "cy": 1124.5, "k1": -0.01, "k2": 0.005, "p1": 0.0, "p2": 0.0, "k3": -0.001, "RMS": 0.5}  # fmt: skip
+    (raw / "images_camera_16_9_calibration.json").write_text(json.dumps(calibration))
+    scene = process_capture(raw, tmp_path / "scene", ProcessConfig(max_image_size=640)).scene
+    assert scene is not None
+    trajectory = scene.trajectory(TRAJECTORY)
+    assert trajectory.camera is not None and trajectory.camera.calibration_size == (4000, 2250)
+    calibrated = trajectory.intrinsics[IntrinsicsSource.CALIBRATED]
+    assert calibrated.model.value == "FULL_OPENCV" and (calibrated.width, calibrated.height) == (640, 360)
+    assert calibrated.params[:4] == pytest.approx([374.4, 374.4, 320.0, 180.0])
+    assert calibrated.params[4:] == [-0.01, 0.005, 0.0, 0.0, -0.001, 0.0, 0.0, 0.0]
+    assert sum(f.registered for f in trajectory.frames) >= 9
+    assert trajectory.intrinsics[IntrinsicsSource.OPTIMIZED].params == pytest.approx(calibrated.params, abs=1e-9)
