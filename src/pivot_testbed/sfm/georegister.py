@@ -20,8 +20,9 @@ on both, with an explicit error model of the measurements:
   world-frame rotation vector between the measured and the placed model orientation; ENU, so the third
   component is the yaw error), with a constant bias ``b_k`` per trajectory (a compass / gimbal offset of
   one flight; prior ``N(0, diag(tilt_b^2, tilt_b^2, yaw_b^2))``) and white noise ``n_i`` (``diag(tilt_n^2,
-  tilt_n^2, yaw_n^2)``). The biases are estimated jointly (random effects), so one flight with a large
-  compass error is discounted instead of dragging the whole model round.
+  tilt_n^2, yaw_n^2)``; per frame where its source states an accuracy, `attitude_sigmas_deg`). The biases
+  are estimated jointly (random effects), so one flight with a large compass error is discounted instead of
+  dragging the whole model round. A position-only frame (`attitude_known` False) has no attitude term.
 
 Both terms are linearized about the current estimate (rotation as a left perturbation, scale as its
 logarithm) and solved by Gauss-Newton; the residuals are near-linear, so it converges in a few steps.
@@ -202,8 +203,8 @@ class _Problem:
         bias = np.radians([options.tilt_bias_sigma_deg, options.tilt_bias_sigma_deg, options.yaw_bias_sigma_deg])
         noise = np.radians([options.tilt_noise_sigma_deg, options.tilt_noise_sigma_deg, options.yaw_noise_sigma_deg])
         self.bias_sigma = bias
+        # (N, 3) white attitude noise per frame (tilt, tilt, yaw; radians): the options', or the one stated
         self.noise_sigma = np.tile(noise, (len(model_centres), 1))
-        """(N, 3) white attitude noise per frame (tilt, tilt, yaw; radians): the options', or the stated one."""
         if attitude_sigmas_deg is not None:
             stated = np.radians(attitude_sigmas_deg[:, [0, 0, 1]])
             self.noise_sigma = np.where(np.isfinite(stated), stated, self.noise_sigma)
