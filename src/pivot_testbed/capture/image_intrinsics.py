@@ -14,8 +14,9 @@
    (for COLMAP to refine), ``PINHOLE`` when fx and fy are known apart.
 3. EXIF ``FocalLength`` (mm) with the sensor width of the camera model in `SENSOR_WIDTH_MM`
    (``EXIF_FOCAL_LENGTH_SENSOR``): ``f = FocalLength / sensor width * image width``, principal point at the
-   centre, ``SIMPLE_RADIAL`` with k = 0. DJI's 16:9 photos are crops of the full sensor width, so the
-   width's share holds for both aspect ratios.
+   centre, ``SIMPLE_RADIAL`` with k = 0. This assumes the image spans the sensor's full width, which a 16:9
+   mode need not: on the real Phantom 3 (FC300S) 16:9 photos in ``tests/data`` it gives 374 px at 640 px
+   wide, and COLMAP refined that to 434 px (all 18 frames registered), a 16% crop of the width as well.
 4. EXIF ``FocalLengthIn35mmFilm`` (``EXIF_FOCAL_LENGTH_35MM``): the focal length of a 36 x 24 mm frame with
    the same diagonal angle of view, so ``f = f35 / 43.27 mm * image diagonal (px)``. Cameras that crop the
    sensor (16:9 from 4:3) often still write the full sensor's figure: then f comes out about 9% short,
