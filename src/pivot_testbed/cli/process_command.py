@@ -79,6 +79,15 @@ def process(
             show_default=False,
         ),
     ] = None,
+    drop_outliers: Annotated[
+        bool,
+        typer.Option(
+            "--drop-outliers",
+            help="Leave frames whose measured position is a gross outlier (a speed beyond the device's, far from "
+            "the trajectory's median, absolute altitude off take-off plus relative) without a measured pose and "
+            "prior; without it they are kept and warned about.",
+        ),
+    ] = False,
     name: Annotated[
         str | None,
         typer.Option(
@@ -111,6 +120,7 @@ def process(
         calibration_files=_calibrations(calibration or []),
         utc_offset_hours=utc_offset_hours,
         takeoff_height_m=takeoff_height_m,
+        drop_outliers=drop_outliers,
     )
     with show_progress(console) as shown:
 

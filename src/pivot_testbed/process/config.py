@@ -43,6 +43,9 @@ class ProcessConfig:
     """Read every frame's height as its relative altitude (above take-off) plus this take-off height (m,
     ellipsoidal), absolute altitudes ignored: for a capture in which some trajectories have only a relative
     altitude (without it, such a capture mixing them is an error naming the trajectories)."""
+    drop_outliers: bool = False
+    """Leave the frames whose measured positions are gross outliers (`process.outliers`) without a measured
+    pose, so that they neither constrain SfM as priors nor the geo-registration; False keeps them (warned)."""
     frame_sanity_sigmas: float = 5.0
     """SfM is rejected when the median measured-to-optimized distance exceeds this many GPS sigmas."""
     utc_offset_hours: float = 0.0
@@ -65,4 +68,6 @@ class ProcessConfig:
         out["calibration_files"] = {k: str(v) for k, v in self.calibration_files.items()}
         if self.takeoff_height_m is None:  # as before the setting existed: scenes processed then still resume
             del out["takeoff_height_m"]
+        if not self.drop_outliers:  # likewise
+            del out["drop_outliers"]
         return out

@@ -22,6 +22,7 @@ from pivot_testbed.capture.video import decode_frames, select_video_frames
 from pivot_testbed.fsutil import atomic_write_bytes
 from pivot_testbed.process.config import ProcessConfig
 from pivot_testbed.process.measured import check_altitudes, measured_poses, origin_from_reading
+from pivot_testbed.process.outliers import trajectory_outliers
 from pivot_testbed.process.raw_capture import RawCapture, RawTrajectory, load_calibration
 from pivot_testbed.scene.enums import CaptureMode, IntrinsicsSource
 from pivot_testbed.scene.model import Frame, GeodeticOrigin, Scene, Trajectory
@@ -87,6 +88,26 @@ def _select(
     return [captured[i] for i in keep]
 
 
+def _origin_frame(trajectory: RawTrajectory, captured: list[CapturedFrame], config: ProcessConfig) -> CapturedFrame:
+    """The frame the scene's origin is placed at: the trajectory's first whose reading is not a gross outlier
+    (`process.outliers`; a fix 1,000 km off would tilt the whole ENU world), else its first."""
+    names = [
+        f"{f.source.name}" if f.video_frame_index is None else f"{f.source.name} frame {f.video_frame_index}"
+        for f in captured
+    ]
+    outliers = trajectory_outliers(
+        names,
+        [f.raw for f in captured],
+        [f.timestamp for f in captured],
+        trajectory.metadata.capture_device,
+        config.default_horizontal_accuracy_m,
+        config.default_vertical_accuracy_m,
+        config.takeoff_height_m,
+    )
+    rejected = {o.frame for o in outliers}
+    return next((f for f, name in zip(captured, names, strict=True) if name not in rejected), captured[0])
+
+
 def _write_images(scene_dir: Path, name: str, chosen: list[CapturedFrame], progress: Progress | None) -> list[str]:
     """Write the chosen frames under images/<trajectory>/; returns their paths relative to the scene."""
     folder = Path(IMAGES_DIR) / name
@@ -138,7 +159,7 @@ def run_frames_stage(
         warnings.append(f"{len(unknown)} file(s) not recognised and ignored: {listing}")
 
     check_altitudes([(t.name, [f.raw for f in captured]) for t, captured in read], config.takeoff_height_m)
-    first = read[0][1][0]
+    first = _origin_frame(read[0][0], read[0][1], config)
     origin = origin_from_reading(first.raw, f"{read[0][0].name}: {first.source.name}", config.takeoff_height_m)
     trajectories = []
     for trajectory, captured in read:

@@ -24,6 +24,7 @@ from pivot_testbed.fsutil import atomic_write_text
 from pivot_testbed.process.config import ProcessConfig
 from pivot_testbed.process.frames_stage import Progress, run_frames_stage
 from pivot_testbed.process.measured import measured_poses
+from pivot_testbed.process.outliers import Outlier, outlier_warning, trajectory_outliers
 from pivot_testbed.process.raw_capture import GROUND_TRUTH_FILE, RawCapture, read_raw_capture
 from pivot_testbed.process.sfm_stage import run_sfm_stage
 from pivot_testbed.process.stats_stage import run_stats_stage
@@ -115,25 +116,50 @@ class _State:
         return done, load_scene(self.snapshot(STAGES[done - 1]))
 
 
-def _measured_stage(scene: Scene, config: ProcessConfig) -> Scene:
+def run_measured_stage(scene: Scene, config: ProcessConfig) -> tuple[Scene, list[str]]:
+    """Measured poses of every frame; gross outliers (`process.outliers`) are warned about, recorded in the
+    provenance (`measured_outliers`) and, with `config.drop_outliers`, left without a measured pose."""
     out = scene.model_copy(deep=True)
+    found: list[Outlier] = []
     for trajectory in out.trajectories:
         readings = [f.raw for f in trajectory.frames]
         if any(r is None for r in readings):
             missing = next(f.id for f in trajectory.frames if f.raw is None)
             raise ValueError(f"frame {missing}: no device readings")
+        ids = [f.id for f in trajectory.frames]
+        present = [r for r in readings if r is not None]
         poses = measured_poses(
-            [r for r in readings if r is not None],
-            [f.id for f in trajectory.frames],
+            present,
+            ids,
             out.origin,
             config.yaw_source,
             config.default_horizontal_accuracy_m,
             config.default_vertical_accuracy_m,
             config.takeoff_height_m,
         )
+        outliers = trajectory_outliers(
+            ids,
+            present,
+            [f.timestamp for f in trajectory.frames],
+            trajectory.metadata.capture_device,
+            config.default_horizontal_accuracy_m,
+            config.default_vertical_accuracy_m,
+            config.takeoff_height_m,
+        )
+        dropped = {o.frame for o in outliers} if config.drop_outliers else set()
         for frame, pose in zip(trajectory.frames, poses, strict=True):
-            frame.poses[PoseSource.MEASURED] = pose
-    return Scene.model_validate(out.model_dump())
+            frame.poses.pop(PoseSource.MEASURED, None)
+            if frame.id not in dropped:
+                frame.poses[PoseSource.MEASURED] = pose
+        found.extend(outliers)
+    out.provenance.pop("measured_outliers", None)
+    if not found:
+        return Scene.model_validate(out.model_dump()), []
+    out.provenance["measured_outliers"] = {
+        "dropped": config.drop_outliers,
+        "frames": {o.frame: list(o.reasons) for o in found},
+    }
+    return Scene.model_validate(out.model_dump()), [outlier_warning(found, config.drop_outliers)]
 
 
 def default_scene_name(raw_dir: Path, scene_dir: Path) -> str:
@@ -240,7 +266,9 @@ def _run_stage(
         return scene
     assert scene is not None
     if stage is Stage.MEASURED:
-        return _measured_stage(scene, config)
+        scene, warnings = run_measured_stage(scene, config)
+        report.warnings.extend(warnings)
+        return scene
     if stage is Stage.SFM:
         scene, timings = run_sfm_stage(scene, scene_dir, config, on_step)
         report.seconds.update({f"sfm.{k}": v for k, v in timings.wall_s.items()})
