@@ -14,8 +14,15 @@ LOCALHOST = "127.0.0.1"
 
 def view(
     scene_path: SceneArg,
-    port: Annotated[int, typer.Option(help="Port to serve on (0: any free port; a taken port moves up).")] = 8080,
-    host: Annotated[str, typer.Option(help="Interface to bind; 0.0.0.0 lets other machines connect.")] = LOCALHOST,
+    port: Annotated[
+        int, typer.Option(help="Port to serve on, 1-65535 (0: any free port; a taken port moves up).", min=0, max=65535)
+    ] = 8080,
+    host: Annotated[
+        str,
+        typer.Option(
+            help="Interface to bind (an IP address or a resolvable name); 0.0.0.0 lets other machines connect."
+        ),
+    ] = LOCALHOST,
     point_budget: Annotated[
         int, typer.Option(help="Most points drawn at first (a fixed random sample; the slider raises it).", min=0)
     ] = 300_000,  # ViewerConfig.point_budget (viser is imported only when the viewer starts)
@@ -23,7 +30,9 @@ def view(
 ) -> None:
     """Open a scene in the browser: points, measured / optimized (/ true) frustums, errors and statistics."""
     from pivot_testbed.viewer import ViewerConfig, start_viewer
+    from pivot_testbed.viewer.app import check_address
 
+    check_address(host, port)  # before the scene is read: a typo in --host costs no wait
     config = ViewerConfig(host=host, port=port, point_budget=point_budget, frustum_budget=frustum_budget)
     viewer = start_viewer(scene_path, config)
     if host != LOCALHOST:

@@ -9,7 +9,9 @@ thumbnails, then the charts, follow from a background thread.
 
 from __future__ import annotations
 
+import socket
 import threading
+import time
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
@@ -156,7 +158,7 @@ class SceneViewer:
         self._points: viser.PointCloudHandle | None = None
         self._resetting = False
 
-        self.server = viser.ViserServer(host=config.host, port=config.port, label=f"pivot view: {scene.name}")
+        self.server = serve(config.host, config.port, f"pivot view: {scene.name}")
         self._views: dict[str, TrajectoryNodes] = {}
         try:
             self._views = {
@@ -442,5 +444,78 @@ class SceneViewer:
 
 
 def start_viewer(scene_path: str | Path, config: ViewerConfig | None = None) -> SceneViewer:
-    """Load a scene folder and serve it; returns once everything but the thumbnails is in the scene."""
-    return SceneViewer(load_viewer_scene(scene_path), config or ViewerConfig())
+    """Load a scene folder and serve it; returns once everything but the thumbnails is in the scene.
+
+    Raises:
+        ValueError: the host or port cannot be served on (`check_address`), or the server did not start
+            (`ViewerStartError`).
+    """
+    config = config or ViewerConfig()
+    check_address(config.host, config.port)
+    return SceneViewer(load_viewer_scene(scene_path), config)
+
+
+SERVER_START_TIMEOUT_S = 30.0
+"""How long the server may take to bind before the start is given up."""
+
+
+class ViewerStartError(ValueError):
+    """The viewer's server did not start (its thread failed, or it did not bind in time)."""
+
+
+def check_address(host: str, port: int) -> None:
+    """Raise ValueError naming `--host` or `--port` unless `host` resolves to an address this machine can bind
+    and `port` is 0 (any free port) or 1-65535. A port that is taken is no error: viser moves to the next."""
+    if not 0 <= port <= 65535:
+        raise ValueError(f"--port {port}: expected a port from 1 to 65535 (or 0: any free port)")
+    try:
+        family, kind, protocol, _, address = socket.getaddrinfo(host, None, type=socket.SOCK_STREAM)[0]
+    except (OSError, UnicodeError) as error:
+        raise ValueError(f"--host {host!r}: not an IP address or a name this machine resolves ({error})") from None
+    try:
+        with socket.socket(family, kind, protocol) as probe:
+            probe.bind((address[0], 0))
+    except OSError as error:
+        raise ValueError(f"--host {host!r}: this machine cannot serve on {address[0]} ({error.strerror})") from None
+
+
+def serve(host: str, port: int, label: str, timeout_s: float = SERVER_START_TIMEOUT_S) -> viser.ViserServer:
+    """A started viser server, or `ViewerStartError` with the reason.
+
+    viser starts its server in a thread and waits, without a timeout, for that thread to say it is bound; a
+    thread that fails instead (a port beyond 65535 after moving up from a taken one, an address that cannot
+    be bound) would leave the caller waiting forever. So the server is built in a helper thread while this
+    one watches for a thread failing (`threading.excepthook`) and for the time running out.
+    """
+    failures: list[BaseException] = []
+    previous_hook = threading.excepthook
+
+    def record(args: threading.ExceptHookArgs) -> None:
+        failures.append(args.exc_value if args.exc_value is not None else RuntimeError(str(args.exc_type)))
+
+    built: Future[viser.ViserServer] = Future()
+
+    def build() -> None:
+        try:
+            built.set_result(viser.ViserServer(host=host, port=port, label=label))
+        except BaseException as error:  # handed to the waiting thread, which raises it
+            built.set_exception(error)
+
+    threading.excepthook = record
+    try:
+        threading.Thread(target=build, name="pivot-viewer-start", daemon=True).start()
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                return built.result(timeout=0.05)
+            except TimeoutError:
+                pass
+            if failures:
+                error = failures[0]
+                raise ViewerStartError(
+                    f"the viewer's server on {host}:{port} did not start: {type(error).__name__}: {error}"
+                ) from error
+            if time.monotonic() > deadline:
+                raise ViewerStartError(f"the viewer's server on {host}:{port} did not start within {timeout_s:g} s")
+    finally:
+        threading.excepthook = previous_hook
