@@ -131,6 +131,10 @@ def run(
     console.print(f"{len(plans)} runs, {len(table)} frame rows: {out / 'results.parquet'}")
 
 
+SCORE_FORMATS = {".csv": "csv", ".parquet": "parquet"}
+"""`bench score --output` suffixes, and the table format each writes."""
+
+
 @bench_app.command("score")
 @user_errors
 def score(
@@ -141,24 +145,45 @@ def score(
     ],
     lpips_net: Annotated[str, typer.Option(help="LPIPS backbone: alex or vgg.")] = "alex",
 ) -> None:
-    """Score a folder of renders made by any method against the export's evaluation cameras."""
+    """Score a folder of renders made by any method against the export's evaluation cameras.
+
+    Renders are 8-bit RGB or RGBA; 16-bit, greyscale and palette renders are converted (said on the console),
+    anything else is an error naming the file.
+    """
     import pandas as pd
 
     from pivot_testbed.bench.evaluate import score_renders
     from pivot_testbed.bench.methods.protocol import read_eval_cameras
     from pivot_testbed.bench.results import write_table
+    from pivot_testbed.fsutil import atomic_write_text
     from pivot_testbed.metrics import ImageMetrics, MetricSettings
 
+    table_format = SCORE_FORMATS.get(output.suffix.lower())
+    if table_format is None:  # checked before any scoring: minutes of LPIPS are not spent on a table not written
+        raise ValueError(
+            f"--output {output}: expected a {' or '.join(SCORE_FORMATS)} file (the formats written), "
+            f"got {output.suffix or 'no suffix'!r}"
+        )
+    if output.is_dir():
+        raise ValueError(f"--output {output}: is a folder; expected a {' or '.join(SCORE_FORMATS)} file")
     cameras = read_eval_cameras(export)
     metrics = ImageMetrics(MetricSettings(lpips_net=lpips_net))  # type: ignore[arg-type]
+    conversions: list[str] = []
     with show_progress(console, transient=True) as shown:
         scores = score_renders(
-            export, renders, cameras, metrics, progress=lambda done, total: shown.update("scored", done, total)
+            export,
+            renders,
+            cameras,
+            metrics,
+            progress=lambda done, total: shown.update("scored", done, total),
+            on_conversion=conversions.append,
         )
+    for line in conversions:
+        console.print(f"converted: {escape(line)}", highlight=False, soft_wrap=True)
     table = pd.DataFrame([s.__dict__ for s in scores])
-    if output.suffix == ".csv":
-        output.parent.mkdir(parents=True, exist_ok=True)
-        table.to_csv(output, index=False)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    if table_format == "csv":
+        atomic_write_text(output, table.to_csv(index=False))
     else:
         write_table(output, table)
     means = table.groupby("role")[["psnr", "ssim", "lpips"]].mean()

@@ -91,3 +91,28 @@ def check_mask(mask: object, shape: torch.Size) -> torch.Tensor:
     if tuple(tensor.shape) == (n, h, w):
         return tensor
     raise ValueError(f"mask must be shaped ({h}, {w}) or ({n}, {h}, {w}), got {tuple(tensor.shape)}")
+
+
+def float_rgb(pixels: np.ndarray) -> tuple[np.ndarray, str | None]:
+    """Integer image pixels as float32 RGB in [0, 1], and what was converted (None: 8-bit RGB as it was).
+
+    Accepted: uint8 or uint16, shaped (H, W) (grey), (H, W, 1), (H, W, 2) (grey and alpha), (H, W, 3) (RGB)
+    or (H, W, 4) (RGBA); alpha is dropped, not composited. The scaling is the integer range's: uint8 / 255,
+    uint16 / 65535 (= / 257 onto the 8-bit range, no rounding), so a 16-bit copy of an 8-bit image scores
+    as that image. Grey is repeated into the three channels. Anything else is a ValueError naming it.
+    """
+    if pixels.dtype not in (np.uint8, np.uint16):
+        raise ValueError(f"expected 8- or 16-bit integer pixels, got {pixels.dtype}")
+    grey = pixels.ndim == 2 or (pixels.ndim == 3 and pixels.shape[2] in (1, 2))
+    if pixels.ndim == 2:
+        pixels = pixels[:, :, None]
+    if pixels.ndim != 3 or pixels.shape[2] not in (1, 2, 3, 4):
+        raise ValueError(f"expected (H, W), or (H, W, C) with 1 to 4 channels, got {pixels.shape}")
+    colour = pixels[:, :, :1].repeat(3, axis=2) if grey else pixels[:, :, :3]
+    scale = 255.0 if pixels.dtype == np.uint8 else 65535.0
+    rgb = colour.astype(np.float32) / np.float32(scale)
+    bits = 8 if pixels.dtype == np.uint8 else 16
+    notes = [] if bits == 8 else ["16-bit, scaled by 1/257 to the 8-bit range"]
+    if grey:
+        notes.append("grey repeated into R, G and B")
+    return rgb, "; ".join(notes) or None
