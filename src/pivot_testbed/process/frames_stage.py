@@ -19,13 +19,14 @@ from PIL import Image
 
 from pivot_testbed.capture.adapter import AdapterOptions, CapturedFrame, adapter_for
 from pivot_testbed.capture.video import decode_frames, select_video_frames
+from pivot_testbed.compat.v1_calibration import read_v1_calibration
 from pivot_testbed.fsutil import atomic_write_bytes
 from pivot_testbed.process.config import ProcessConfig
 from pivot_testbed.process.measured import check_altitudes, measured_poses, origin_from_reading
 from pivot_testbed.process.outliers import trajectory_outliers
 from pivot_testbed.process.raw_capture import RawCapture, RawTrajectory, load_calibration
 from pivot_testbed.scene.enums import CaptureMode, IntrinsicsSource
-from pivot_testbed.scene.model import Frame, GeodeticOrigin, Scene, Trajectory
+from pivot_testbed.scene.model import Frame, GeodeticOrigin, Intrinsics, Scene, Trajectory
 
 IMAGES_DIR = "images"
 Progress = Callable[[str, int, int], None]
@@ -50,14 +51,47 @@ def _write_png(path: Path, rgb: np.ndarray) -> None:
 
 
 def _image_size(frame: CapturedFrame) -> tuple[int, int]:
+    """(width, height) of a photo (from its header) or of a video's frames; a file that cannot be read as
+    one is a ValueError naming it."""
     if frame.video_frame_index is None:
-        with Image.open(frame.source) as image:
-            return image.size
+        try:
+            with Image.open(frame.source) as image:
+                return image.size
+        except OSError as error:
+            raise ValueError(f"{frame.source}: cannot read the image's size ({error})") from None
     import av
 
-    with av.open(str(frame.source)) as container:
-        stream = container.streams.video[0]
-        return stream.codec_context.width, stream.codec_context.height
+    try:
+        with av.open(str(frame.source)) as container:
+            stream = container.streams.video[0]
+            return stream.codec_context.width, stream.codec_context.height
+    except (OSError, av.FFmpegError) as error:
+        raise ValueError(f"{frame.source}: cannot read the video's frame size ({error})") from None
+
+
+def _calibration(trajectory: RawTrajectory, chosen: list[CapturedFrame], root: Path) -> Intrinsics:
+    """The trajectory's calibration, after checking the size of every chosen image (each video once) against it.
+
+    All of one size: `load_calibration` (its error says the calibration and the images differ). Sizes that
+    differ among the images: an error naming each file that is not the calibration's size, so that a photo
+    at half size is named here rather than failing later inside COLMAP.
+    """
+    sizes: dict[Path, tuple[int, int]] = {}
+    for frame in chosen:
+        if frame.source not in sizes:
+            sizes[frame.source] = _image_size(frame)
+    distinct = set(sizes.values())
+    if len(distinct) == 1:
+        return load_calibration(trajectory, distinct.pop())
+    intrinsics = read_v1_calibration(trajectory.calibration_file)
+    expected = (intrinsics.width, intrinsics.height)
+    wrong = [(path, size) for path, size in sizes.items() if size != expected]
+    listing = ", ".join(f"{path.relative_to(root)} is {w}x{h}" for path, (w, h) in wrong[:5])
+    raise ValueError(
+        f"trajectory {trajectory.name!r}: {len(wrong)} of its {len(sizes)} image files are not the size of its "
+        f"calibration {trajectory.calibration_file} ({expected[0]}x{expected[1]}): {listing}"
+        + (" ..." if len(wrong) > 5 else "")
+    )
 
 
 def _select(
@@ -161,10 +195,12 @@ def run_frames_stage(
     check_altitudes([(t.name, [f.raw for f in captured]) for t, captured in read], config.takeoff_height_m)
     first = _origin_frame(read[0][0], read[0][1], config)
     origin = origin_from_reading(first.raw, f"{read[0][0].name}: {first.source.name}", config.takeoff_height_m)
-    trajectories = []
+    planned = []  # every trajectory's frames chosen and sizes checked before any image is written
     for trajectory, captured in read:
         chosen = _select(trajectory, captured, origin, config)
-        calibration = load_calibration(trajectory, _image_size(chosen[0]))
+        planned.append((trajectory, chosen, _calibration(trajectory, chosen, raw.root)))
+    trajectories = []
+    for trajectory, chosen, calibration in planned:
         images = _write_images(scene_dir, trajectory.name, chosen, progress)
         frames = [
             Frame(
