@@ -6,7 +6,7 @@ A new device is one module that implements `DeviceAdapter` and registers itself 
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
@@ -56,6 +56,41 @@ class TrajectoryFiles:
     """Files the device writes that carry nothing needed here (e.g. DJI .LRF proxies, thumbnails)."""
     unrecognised: list[Path]
     """Files the adapter does not know; listed in one warning by the caller."""
+    fallbacks: list[Fallback] = field(default_factory=list)
+    """Readings taken from a later source than the first one tried (an SRT missing, so positions from the flight
+    log; EXIF GPS for want of the XMP position); said once by the caller (`describe_fallbacks`), while each
+    frame records its sources (`RawReadings.position_source`, `attitude_source`)."""
+
+
+@dataclass(frozen=True)
+class Fallback:
+    """Some frames of one file took a group of readings from a later source than the first one tried."""
+
+    readings: str
+    """What was taken: `position`, `gimbal attitude`, `absolute altitude` ..."""
+    source: str
+    """Where from: `the flight log`, `the SRT`, `EXIF GPS` ..."""
+    reason: str
+    """Why not from the first source: `no SRT beside the video`, `the SRT has none` ..."""
+    file: Path
+    frames: int
+
+
+def describe_fallbacks(fallbacks: Sequence[tuple[str, Fallback]], shown: int = 3) -> str | None:
+    """One line for (trajectory, fallback) pairs, grouped by what, where from and why; None for none."""
+    groups: dict[tuple[str, str, str], list[tuple[str, Fallback]]] = {}
+    for trajectory, fallback in fallbacks:
+        groups.setdefault((fallback.readings, fallback.source, fallback.reason), []).append((trajectory, fallback))
+    if not groups:
+        return None
+    parts = []
+    for (readings, source, reason), members in groups.items():
+        files = ", ".join(f"{t}/{f.file.name}" for t, f in members[:shown]) + (" ..." if len(members) > shown else "")
+        frames = sum(f.frames for _, f in members)
+        parts.append(f"{readings} from {source} ({reason}) for {frames} frame(s) of {len(members)} file(s): {files}")
+    return "readings from a fallback source (recorded per frame as position_source / attitude_source): " + "; ".join(
+        parts
+    )
 
 
 class DeviceAdapter(Protocol):

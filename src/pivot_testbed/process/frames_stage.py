@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from pivot_testbed.capture.adapter import AdapterOptions, CapturedFrame, adapter_for
+from pivot_testbed.capture.adapter import AdapterOptions, CapturedFrame, Fallback, adapter_for, describe_fallbacks
 from pivot_testbed.capture.video import decode_frames, select_video_frames
 from pivot_testbed.compat.v1_calibration import read_v1_calibration
 from pivot_testbed.fsutil import atomic_write_bytes
@@ -180,6 +180,7 @@ def run_frames_stage(
     )
     warnings: list[str] = []
     unknown = list(raw.unrecognised)
+    fallbacks: list[tuple[str, Fallback]] = []
     read = []
     for trajectory in raw.trajectories:
         adapter = adapter_for(trajectory.metadata.capture_device)
@@ -187,10 +188,14 @@ def run_frames_stage(
         if not files.frames:
             raise ValueError(f"{trajectory.folder}: trajectory {trajectory.name!r} has no frames")
         unknown.extend(files.unrecognised)
+        fallbacks.extend((trajectory.name, fallback) for fallback in files.fallbacks)
         read.append((trajectory, files.frames))
     if unknown:
         listing = ", ".join(str(p.relative_to(raw.root)) for p in unknown)
         warnings.append(f"{len(unknown)} file(s) not recognised and ignored: {listing}")
+    said = describe_fallbacks(fallbacks)
+    if said is not None:
+        warnings.append(said)
 
     check_altitudes([(t.name, [f.raw for f in captured]) for t, captured in read], config.takeoff_height_m)
     first = _origin_frame(read[0][0], read[0][1], config)

@@ -32,7 +32,7 @@ from collections.abc import Sequence
 from datetime import datetime, timedelta, timezone
 from pathlib import Path
 
-from pivot_testbed.capture.adapter import AdapterOptions, CapturedFrame, TrajectoryFiles
+from pivot_testbed.capture.adapter import AdapterOptions, CapturedFrame, Fallback, TrajectoryFiles
 from pivot_testbed.capture.dji.errors import TelemetryError
 from pivot_testbed.capture.dji.exiftool import find_exiftool, read_embedded_telemetry
 from pivot_testbed.capture.dji.flightlog import read_flight_log
@@ -112,7 +112,23 @@ def _read_photos(folder: Path, name: str, entries: Sequence[Path], options: Adap
         used=[meta.path for meta in photo_metadata],
         recognised=recognised,
         unrecognised=[path for path in others if path not in recognised],
+        fallbacks=_photo_fallbacks(photo_metadata),
     )
+
+
+def _photo_fallbacks(photos: Sequence[PhotoMetadata]) -> list[Fallback]:
+    """The photos whose position or altitude came from EXIF GPS for want of the drone-dji XMP tags."""
+    out = [
+        Fallback("position", "EXIF GPS", "no drone-dji GpsLatitude / GpsLongitude in the XMP", meta.path, 1)
+        for meta in photos
+        if meta.position_source == "exif"
+    ]
+    out.extend(
+        Fallback("absolute altitude", "EXIF GPSAltitude", "no drone-dji AbsoluteAltitude in the XMP", meta.path, 1)
+        for meta in photos
+        if meta.absolute_altitude_m is None and meta.gps_altitude_m is not None
+    )
+    return out
 
 
 def _photo_readings(meta: PhotoMetadata, options: AdapterOptions) -> RawReadings:
@@ -188,6 +204,7 @@ def _read_videos(folder: Path, name: str, entries: Sequence[Path], options: Adap
         used=list(used),
         recognised=recognised,
         unrecognised=[path for path in others if path not in recognised],
+        fallbacks=[note for _, telemetry, _ in read for note in telemetry.fallbacks],
     )
 
 

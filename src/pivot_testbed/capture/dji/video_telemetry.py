@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from pivot_testbed.capture.adapter import AdapterOptions
+from pivot_testbed.capture.adapter import AdapterOptions, Fallback
 from pivot_testbed.capture.dji.errors import TelemetryError
 from pivot_testbed.capture.dji.exiftool import EmbeddedTelemetry
 from pivot_testbed.capture.dji.flightlog import FlightLog
@@ -95,12 +95,15 @@ class VideoTelemetry:
         readings: one RawReadings per frame, in frame order.
         first_frame_utc: the first frame's time (timezone-aware, UTC); None when no clock is known.
         flight_log: the flight log that filled readings, if one did.
+        fallbacks: the groups of readings some frames took from a later source than the first one read
+            (`fallback_notes`); empty when every frame had its groups from the first source.
     """
 
     video: Path
     readings: tuple[RawReadings, ...]
     first_frame_utc: datetime | None
     flight_log: Path | None
+    fallbacks: tuple[Fallback, ...] = ()
 
 
 def srt_track(path: Path, cues: Sequence[SrtCue], utc_offset_hours: float) -> TelemetryTrack:
@@ -191,7 +194,37 @@ def match_video_telemetry(
         readings=readings,
         first_frame_utc=None if first_utc is None else datetime.fromtimestamp(first_utc, UTC),
         flight_log=None if used_log is None else used_log.path,
+        fallbacks=fallback_notes(video, embedded, srt, used_log, {group: sources[group] for group in required}),
     )
+
+
+_SHORT_NAMES = {"position": "position", "gimbal": "gimbal attitude", "flight": "aircraft attitude"}
+
+
+def fallback_notes(
+    video: VideoInfo,
+    embedded: TelemetryTrack | None,
+    srt: TelemetryTrack | None,
+    used_log: FlightLog | None,
+    sources: Mapping[str, NDArray[np.str_]],
+) -> tuple[Fallback, ...]:
+    """What the frames of `video` took from a later source than the first one read, per group and source,
+    with why: SRT readings where an embedded track was read but lacks them, flight-log readings where the SRT
+    is missing or lacks them. Recorded per frame (`position_source`, `attitude_source`); these let the caller
+    say it once."""
+    out = []
+    for group, labels in sources.items():
+        what = _SHORT_NAMES[group]
+        from_srt = int(np.sum(labels == "srt"))
+        if from_srt and embedded is not None:
+            out.append(Fallback(what, "the SRT", "the embedded track has none", video.path, from_srt))
+        from_log = int(np.sum(labels == "flight_log"))
+        if from_log and used_log is not None:
+            reason = "no SRT beside the video" if srt is None else "the SRT has none"
+            if embedded is not None:
+                reason += ", nor the embedded track"
+            out.append(Fallback(what, "the flight log", reason, video.path, from_log))
+    return tuple(out)
 
 
 # --- time matching ------------------------------------------------------------------------------------
