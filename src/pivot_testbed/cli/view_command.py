@@ -30,9 +30,7 @@ def view(
 ) -> None:
     """Open a scene in the browser: points, measured / optimized (/ true) frustums, errors and statistics."""
     from pivot_testbed.viewer import ViewerConfig, start_viewer
-    from pivot_testbed.viewer.app import check_address
 
-    check_address(host, port)  # before the scene is read: a typo in --host costs no wait
     config = ViewerConfig(host=host, port=port, point_budget=point_budget, frustum_budget=frustum_budget)
     viewer = start_viewer(scene_path, config)
     if host != LOCALHOST:
