@@ -14,8 +14,15 @@ LOCALHOST = "127.0.0.1"
 
 def view(
     scene_path: SceneArg,
-    port: Annotated[int, typer.Option(help="Port to serve on (0: any free port; a taken port moves up).")] = 8080,
-    host: Annotated[str, typer.Option(help="Interface to bind; 0.0.0.0 lets other machines connect.")] = LOCALHOST,
+    port: Annotated[
+        int, typer.Option(help="Port to serve on, 1-65535 (0: any free port; a taken port moves up).", min=0, max=65535)
+    ] = 8080,
+    host: Annotated[
+        str,
+        typer.Option(
+            help="Interface to bind (an IP address or a resolvable name); 0.0.0.0 lets other machines connect."
+        ),
+    ] = LOCALHOST,
     point_budget: Annotated[
         int, typer.Option(help="Most points drawn at first (a fixed random sample; the slider raises it).", min=0)
     ] = 300_000,  # ViewerConfig.point_budget (viser is imported only when the viewer starts)

@@ -11,21 +11,30 @@ from __future__ import annotations
 import io
 import os
 import shutil
+from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 from PIL import Image
 
-from pivot_testbed.capture.adapter import AdapterOptions, CapturedFrame, TrajectoryFiles, adapter_for
-from pivot_testbed.capture.image_intrinsics import intrinsics_from_image
+from pivot_testbed.capture.adapter import (
+    AdapterOptions,
+    CapturedFrame,
+    Fallback,
+    TrajectoryFiles,
+    adapter_for,
+    describe_fallbacks,
+)
+from pivot_testbed.capture.image_intrinsics import ImageIntrinsics, intrinsics_from_image
 from pivot_testbed.capture.video import decode_frames, select_video_frames
 from pivot_testbed.fsutil import atomic_write_bytes
 from pivot_testbed.process.config import ProcessConfig
 from pivot_testbed.process.measured import check_altitudes, measured_poses, origin_from_reading
+from pivot_testbed.process.outliers import trajectory_outliers
 from pivot_testbed.process.raw_capture import RawCapture, RawTrajectory, load_calibration
 from pivot_testbed.scene.enums import CaptureMode, IntrinsicsSource
-from pivot_testbed.scene.model import Frame, GeodeticOrigin, Scene, Trajectory
+from pivot_testbed.scene.model import CameraRecord, Frame, GeodeticOrigin, Intrinsics, Scene, Trajectory
 
 IMAGES_DIR = "images"
 Progress = Callable[[str, int, int], None]
@@ -50,14 +59,51 @@ def _write_png(path: Path, rgb: np.ndarray) -> None:
 
 
 def _image_size(frame: CapturedFrame) -> tuple[int, int]:
+    """(width, height) of a photo (from its header) or of a video's frames; a file that cannot be read as
+    one is a ValueError naming it."""
     if frame.video_frame_index is None:
-        with Image.open(frame.source) as image:
-            return image.size
+        try:
+            with Image.open(frame.source) as image:
+                return image.size
+        except OSError as error:
+            raise ValueError(f"{frame.source}: cannot read the image's size ({error})") from None
     import av
 
-    with av.open(str(frame.source)) as container:
-        stream = container.streams.video[0]
-        return stream.codec_context.width, stream.codec_context.height
+    try:
+        with av.open(str(frame.source)) as container:
+            stream = container.streams.video[0]
+            return stream.codec_context.width, stream.codec_context.height
+    except (OSError, av.FFmpegError) as error:
+        raise ValueError(f"{frame.source}: cannot read the video's frame size ({error})") from None
+
+
+def _calibration(
+    trajectory: RawTrajectory, chosen: list[CapturedFrame], root: Path, from_image: ImageIntrinsics | None
+) -> tuple[Intrinsics, CameraRecord]:
+    """The trajectory's calibration and its record, after checking the size of every chosen image (each video
+    once).
+
+    All of one size: `load_calibration` (a calibration file at another size of the same aspect ratio is rescaled;
+    another aspect ratio is its error). Sizes that differ among the images: one camera cannot describe them, so
+    an error naming each file that is not the trajectory's common size, so that a photo at half size is named
+    here rather than failing later inside COLMAP.
+    """
+    sizes: dict[Path, tuple[int, int]] = {}
+    for frame in chosen:
+        if frame.source not in sizes:
+            sizes[frame.source] = _image_size(frame)
+    distinct = set(sizes.values())
+    if len(distinct) == 1:
+        return load_calibration(trajectory, distinct.pop(), from_image)
+    expected = Counter(sizes.values()).most_common(1)[0][0]
+    wrong = [(path, size) for path, size in sizes.items() if size != expected]
+    listing = ", ".join(f"{path.relative_to(root)} is {w}x{h}" for path, (w, h) in wrong[:5])
+    camera = trajectory.calibration_file or "the camera its images' tags give"
+    raise ValueError(
+        f"trajectory {trajectory.name!r}: {len(wrong)} of its {len(sizes)} image files are not the size of the "
+        f"others ({expected[0]}x{expected[1]}), and a trajectory has one camera ({camera}): {listing}"
+        + (" ..." if len(wrong) > 5 else "")
+    )
 
 
 def _select(
@@ -88,6 +134,26 @@ def _select(
     return [captured[i] for i in keep]
 
 
+def _origin_frame(trajectory: RawTrajectory, captured: list[CapturedFrame], config: ProcessConfig) -> CapturedFrame:
+    """The frame the scene's origin is placed at: the trajectory's first whose reading is not a gross outlier
+    (`process.outliers`; a fix 1,000 km off would tilt the whole ENU world), else its first."""
+    names = [
+        f"{f.source.name}" if f.video_frame_index is None else f"{f.source.name} frame {f.video_frame_index}"
+        for f in captured
+    ]
+    outliers = trajectory_outliers(
+        names,
+        [f.raw for f in captured],
+        [f.timestamp for f in captured],
+        trajectory.metadata.capture_device,
+        config.default_horizontal_accuracy_m,
+        config.default_vertical_accuracy_m,
+        config.takeoff_height_m,
+    )
+    rejected = {o.frame for o in outliers}
+    return next((f for f, name in zip(captured, names, strict=True) if name not in rejected), captured[0])
+
+
 def _write_images(scene_dir: Path, name: str, chosen: list[CapturedFrame], progress: Progress | None) -> list[str]:
     """Write the chosen frames under images/<trajectory>/; returns their paths relative to the scene."""
     folder = Path(IMAGES_DIR) / name
@@ -116,12 +182,12 @@ def _write_images(scene_dir: Path, name: str, chosen: list[CapturedFrame], progr
 
 def _scene_origin(read: list[tuple[RawTrajectory, TrajectoryFiles]], config: ProcessConfig) -> GeodeticOrigin:
     """The origin the files state (the first trajectory that states one: a generic CSV's ENU origin), else the
-    first frame's position."""
+    position of the first trajectory's first frame that is not a gross outlier (`_origin_frame`)."""
     for _, files in read:
         if files.origin is not None:
             return files.origin
     trajectory, files = read[0]
-    first = files.frames[0]
+    first = _origin_frame(trajectory, files.frames, config)
     return origin_from_reading(first.raw, f"{trajectory.name}: {first.source.name}", config.takeoff_height_m)
 
 
@@ -137,6 +203,7 @@ def run_frames_stage(
     )
     warnings: list[str] = []
     unknown = list(raw.unrecognised)
+    fallbacks: list[tuple[str, Fallback]] = []
     read: list[tuple[RawTrajectory, TrajectoryFiles]] = []
     problems: list[str] = []
     for trajectory in raw.trajectories:
@@ -150,6 +217,7 @@ def run_frames_stage(
             problems.append(str(error))
             continue
         unknown.extend(files.unrecognised)
+        fallbacks.extend((trajectory.name, fallback) for fallback in files.fallbacks)
         read.append((trajectory, files))
     if problems:
         if len(problems) == 1:
@@ -158,16 +226,22 @@ def run_frames_stage(
     if unknown:
         listing = ", ".join(str(p.relative_to(raw.root)) for p in unknown)
         warnings.append(f"{len(unknown)} file(s) not recognised and ignored: {listing}")
+    said = describe_fallbacks(fallbacks)
+    if said is not None:
+        warnings.append(said)
 
     check_altitudes([(t.name, [f.raw for f in files.frames]) for t, files in read], config.takeoff_height_m)
     origin = _scene_origin(read, config)
-    trajectories = []
+    planned = []  # every trajectory's frames chosen and sizes checked before any image is written
     for trajectory, files in read:
         chosen = _select(trajectory, files.frames, origin, config)
         from_image = None if files.camera is None else intrinsics_from_image(files.camera)
-        calibration, camera = load_calibration(trajectory, _image_size(chosen[0]), from_image)
+        calibration, camera = _calibration(trajectory, chosen, raw.root, from_image)
         if files.camera is not None:
             camera = camera.model_copy(update={"make": files.camera.make, "model": files.camera.model})
+        planned.append((trajectory, chosen, calibration, camera))
+    trajectories = []
+    for trajectory, chosen, calibration, camera in planned:
         images = _write_images(scene_dir, trajectory.name, chosen, progress)
         frames = [
             Frame(

@@ -51,7 +51,7 @@ from collections.abc import Sequence
 from datetime import datetime, timedelta, timezone
 from pathlib import Path
 
-from pivot_testbed.capture.adapter import AdapterOptions, CapturedFrame, TrajectoryFiles
+from pivot_testbed.capture.adapter import AdapterOptions, CapturedFrame, Fallback, TrajectoryFiles
 from pivot_testbed.capture.dji.errors import TelemetryError
 from pivot_testbed.capture.dji.exiftool import find_exiftool, read_embedded_telemetry
 from pivot_testbed.capture.dji.flightlog import read_flight_log
@@ -126,6 +126,7 @@ def _read_photos(folder: Path, name: str, entries: Sequence[Path], options: Adap
         recognised=recognised,
         unrecognised=[path for path in others if path not in recognised],
         camera=camera_tags(photo_metadata[0]),
+        fallbacks=_photo_fallbacks(photo_metadata),
     )
 
 
@@ -147,6 +148,21 @@ def camera_tags(meta: PhotoMetadata) -> ImageCameraTags:
         calibrated_optical_center_x_px=meta.calibrated_optical_center_x_px,
         calibrated_optical_center_y_px=meta.calibrated_optical_center_y_px,
     )
+
+
+def _photo_fallbacks(photos: Sequence[PhotoMetadata]) -> list[Fallback]:
+    """The photos whose position or altitude came from EXIF GPS for want of the drone-dji XMP tags."""
+    out = [
+        Fallback("position", "EXIF GPS", "no drone-dji GpsLatitude / GpsLongitude in the XMP", meta.path, 1)
+        for meta in photos
+        if meta.position_source == "exif"
+    ]
+    out.extend(
+        Fallback("absolute altitude", "EXIF GPSAltitude", "no drone-dji AbsoluteAltitude in the XMP", meta.path, 1)
+        for meta in photos
+        if meta.absolute_altitude_m is None and meta.gps_altitude_m is not None
+    )
+    return out
 
 
 def _photo_readings(meta: PhotoMetadata, options: AdapterOptions) -> RawReadings:
@@ -224,6 +240,7 @@ def _read_videos(folder: Path, name: str, entries: Sequence[Path], options: Adap
         used=list(used),
         recognised=recognised,
         unrecognised=[path for path in others if path not in recognised],
+        fallbacks=[note for _, telemetry, _ in read for note in telemetry.fallbacks],
     )
 
 
