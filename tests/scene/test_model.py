@@ -45,7 +45,7 @@ def test_round_trip_is_lossless(tmp_path: Path) -> None:
 def test_schema_version_is_required(tmp_path: Path, document: dict[str, Any]) -> None:
     doc = copy.deepcopy(document)
     doc["schema_version"] = 7
-    assert problems_of(tmp_path, doc) == ["$.schema_version: expected 1, got 7"]
+    assert problems_of(tmp_path, doc) == ["$.schema_version: expected 2 (or an older 1), got 7"]
 
 
 def test_rotation_that_is_not_orthonormal(tmp_path: Path, document: dict[str, Any]) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
@@ -73,6 +73,17 @@ def info(
             scene_table.add_column(label, justify="right")
         scene_table.add_row(*(_cell(key, stats.get(key)) for key in columns))
         console.print(scene_table)
+    _print_error_medians(summary)
+    health = (stats or {}).get("registration_health")
+    if health is not None:
+        below = [f"{name} {rate:.0%}" for name, rate in health["trajectories_below"].items()]
+        if below or health["scene_rate"] < health["min_scene_rate"]:
+            console.print(
+                f"[yellow]registration check:[/] under {health['min_trajectory_rate']:.0%} per trajectory: "
+                f"{', '.join(below) or 'none'}; scene {health['scene_rate']:.1%} (threshold "
+                f"{health['min_scene_rate']:.0%})",
+                highlight=False,
+            )
     if "accuracy" in summary:
         accuracy_table = Table(title="pose accuracy against the ground truth (no alignment)", title_justify="left")
         for column in ("poses", "frames", "t median (m)", "t RMSE (m)", "R median (deg)", "R RMSE (deg)"):
@@ -91,6 +102,36 @@ def info(
         f"{summary['origin']['latitude_deg']:.6f}, {summary['origin']['longitude_deg']:.6f}, "
         f"{summary['origin']['height_m']:.1f} m"
     )
+
+
+ERROR_COLUMNS = {
+    "translation_m": "t (m)",
+    "rotation_deg": "R (deg)",
+    "tilt_deg": "tilt (deg)",
+    "heading_deg": "heading (deg)",
+    "yaw_deg": "yaw (deg)",
+    "pitch_deg": "pitch (deg)",
+    "roll_deg": "roll (deg)",
+}
+"""Columns of the error-median table: tilt and heading hold at nadir, where yaw and roll do not."""
+
+
+def _print_error_medians(summary: dict[str, Any]) -> None:
+    rows = [(t["name"], t["error_medians"]) for t in summary["trajectories"]]
+    rows = [(name, medians) for name, medians in rows if medians is not None]
+    if not rows:
+        return
+    table = Table(
+        title="measured vs optimized pose errors (medians of absolute values; yaw and roll are singular at nadir)",
+        title_justify="left",
+    )
+    table.add_column("trajectory")
+    table.add_column("frames", justify="right")
+    for label in ERROR_COLUMNS.values():
+        table.add_column(label, justify="right")
+    for name, medians in [*rows, ("all", summary["error_medians"])]:
+        table.add_row(name, str(medians["frames"]), *(_cell(key, medians.get(key)) for key in ERROR_COLUMNS))
+    console.print(table)
 
 
 def _cell(key: str, value: object) -> str:

@@ -23,7 +23,14 @@ from pivot_testbed.geometry.dji import (
     enu_from_cam_rotation,
     measured_world_from_cam,
 )
-from pivot_testbed.geometry.errors import PoseErrorArrays, Summary, pose_errors, summarize
+from pivot_testbed.geometry.errors import (
+    PoseErrorArrays,
+    Summary,
+    heading_azimuth_deg,
+    optical_axis_angle_deg,
+    pose_errors,
+    summarize,
+)
 from pivot_testbed.geometry.frames import (
     ENU_FROM_NED,
     OPENGL_FROM_OPENCV_CAM,
@@ -58,6 +65,7 @@ __all__ = [
     "geodesic_angle_deg",
     "geodesic_angle_rad",
     "geodetic_from_enu",
+    "heading_azimuth_deg",
     "invert_pose",
     "look_at",
     "make_pose",
@@ -65,6 +73,7 @@ __all__ = [
     "ned_from_enu_pose",
     "opencv_from_opengl_pose",
     "opengl_from_opencv_pose",
+    "optical_axis_angle_deg",
     "pixel_rays",
     "pose_errors",
     "project",

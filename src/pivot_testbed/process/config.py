@@ -43,6 +43,10 @@ class ProcessConfig:
     """Read every frame's height as its relative altitude (above take-off) plus this take-off height (m,
     ellipsoidal), absolute altitudes ignored: for a capture in which some trajectories have only a relative
     altitude (without it, such a capture mixing them is an error naming the trajectories)."""
+    min_trajectory_registration: float = 0.8
+    """A trajectory with a smaller share of its frames registered is a warning (an error with `--strict`)."""
+    min_scene_registration: float = 0.9
+    """A scene with a smaller share of its frames registered is a warning (an error with `--strict`)."""
     frame_sanity_sigmas: float = 5.0
     """SfM is rejected when the median measured-to-optimized distance exceeds this many GPS sigmas."""
     utc_offset_hours: float = 0.0
@@ -56,6 +60,9 @@ class ProcessConfig:
             raise ValueError(f"max_image_size must be >= 1, got {self.max_image_size!r}")
         if self.max_num_features < 1:
             raise ValueError(f"max_num_features must be >= 1, got {self.max_num_features!r}")
+        for name in ("min_trajectory_registration", "min_scene_registration"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must be a share in [0, 1], got {getattr(self, name)!r}")
 
     def as_dict(self) -> dict[str, Any]:
         out = asdict(self)
@@ -65,4 +72,7 @@ class ProcessConfig:
         out["calibration_files"] = {k: str(v) for k, v in self.calibration_files.items()}
         if self.takeoff_height_m is None:  # as before the setting existed: scenes processed then still resume
             del out["takeoff_height_m"]
+        for name, default in (("min_trajectory_registration", 0.8), ("min_scene_registration", 0.9)):
+            if out[name] == default:  # the same: the defaults of the registration check leave the fingerprint
+                del out[name]
         return out

@@ -10,6 +10,7 @@ from pivot_testbed.scene.enums import IntrinsicsSource, PoseSource
 from pivot_testbed.scene.model import (
     ErrorSummary,
     PoseErrors,
+    RegistrationHealth,
     Scene,
     SceneStats,
     Trajectory,
@@ -46,6 +47,8 @@ def _frame_errors(trajectory: Trajectory) -> None:
             yaw_deg=float(errors.yaw_deg[i]),
             pitch_deg=float(errors.pitch_deg[i]),
             roll_deg=float(errors.roll_deg[i]),
+            tilt_deg=float(errors.tilt_deg[i]),
+            heading_deg=None if np.isnan(errors.heading_deg[i]) else float(errors.heading_deg[i]),
         )
 
 
@@ -65,8 +68,30 @@ def _trajectory_stats(trajectory: Trajectory) -> TrajectoryStats:
     )
 
 
-def run_stats_stage(scene: Scene) -> Scene:
-    """Fill errors and statistics, and store the t / r / tr matrices for optimized and measured poses."""
+def registration_health(scene: Scene, min_trajectory_rate: float, min_scene_rate: float) -> RegistrationHealth:
+    """Which trajectories (and whether the scene) have fewer registered frames than the given shares."""
+    below = {}
+    for trajectory in scene.trajectories:
+        rate = len(trajectory.registered_frames()) / len(trajectory.frames) if trajectory.frames else 0.0
+        if rate < min_trajectory_rate:
+            below[trajectory.name] = rate
+    frames = sum(len(t.frames) for t in scene.trajectories)
+    registered = sum(len(t.registered_frames()) for t in scene.trajectories)
+    return RegistrationHealth(
+        min_trajectory_rate=min_trajectory_rate,
+        min_scene_rate=min_scene_rate,
+        trajectories_below=below,
+        scene_rate=registered / frames if frames else 0.0,
+    )
+
+
+def run_stats_stage(
+    scene: Scene,
+    min_trajectory_registration: float = 0.8,
+    min_scene_registration: float = 0.9,
+) -> Scene:
+    """Fill errors and statistics (with the registration check at these shares), and store the t / r / tr
+    matrices for optimized and measured poses."""
     out = scene.model_copy(deep=True)
     for trajectory in out.trajectories:
         _frame_errors(trajectory)
@@ -82,6 +107,7 @@ def run_stats_stage(scene: Scene) -> Scene:
         aabb_diagonal_m=aabb_diagonal_m(registered_centres) if len(registered_centres) > 1 else None,
         mean_reprojection_error_px=sfm.get("mean_reprojection_error_px"),
         mean_track_length=sfm.get("mean_track_length"),
+        registration_health=registration_health(out, min_trajectory_registration, min_scene_registration),
     )
     out.distances = []
     for source in (PoseSource.OPTIMIZED, PoseSource.MEASURED):

@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import copy
 import json
+import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from pydantic import ValidationError
 
 from pivot_testbed.fsutil import atomic_write_text
+from pivot_testbed.geometry.errors import pose_errors
 from pivot_testbed.scene.model import SCHEMA_VERSION, Scene
 
 SCENE_FILE = "scene.json"
@@ -65,13 +69,56 @@ def format_validation_error(error: ValidationError, document: Any = None) -> lis
     return lines
 
 
+OLDER_SCHEMA_VERSIONS = (1,)
+"""Versions of `scene.json` still read (`upgrade_document`)."""
+
+
+def _filled_errors(frame: dict[str, Any]) -> None:
+    """A version-1 frame's pose errors with `tilt_deg` and `heading_deg`, from the two poses they compare."""
+    errors, poses = frame.get("errors"), frame.get("poses")
+    if not isinstance(errors, dict) or not isinstance(poses, dict) or "tilt_deg" in errors:
+        return
+    try:
+        compared = np.asarray(poses[errors["compared"]]["world_from_cam"], dtype=np.float64)
+        reference = np.asarray(poses[errors["reference"]]["world_from_cam"], dtype=np.float64)
+        computed = pose_errors(compared, reference)
+    except (KeyError, TypeError, ValueError):
+        return  # a malformed record: validation names it
+    errors["tilt_deg"] = float(computed.tilt_deg[0])
+    heading = float(computed.heading_deg[0])
+    if math.isfinite(heading):
+        errors["heading_deg"] = heading
+
+
+def upgrade_document(document: dict[str, Any]) -> dict[str, Any]:
+    """A decoded version-1 scene document as version 2 (a copy; a current one is returned as it is).
+
+    Version 2 added the tilt and heading pose errors, which are computed here from the frame's two poses,
+    the per-frame SfM model (left unset: a version-1 scene kept one model, `sfm_model`) and the registration
+    check (left unset).
+    """
+    if document.get("schema_version") not in OLDER_SCHEMA_VERSIONS:
+        return document
+    upgraded = copy.deepcopy(document)
+    upgraded["schema_version"] = SCHEMA_VERSION
+    for trajectory in upgraded.get("trajectories") or []:
+        for frame in (trajectory.get("frames") or []) if isinstance(trajectory, dict) else []:
+            if isinstance(frame, dict):
+                _filled_errors(frame)
+    return upgraded
+
+
 def parse_scene(document: Any, path: Path) -> Scene:
-    """Validate a decoded scene document; `path` names it in errors."""
+    """Validate a decoded scene document (version 2, or an older one upgraded); `path` names it in errors."""
     if not isinstance(document, dict):
         raise SceneFileError(path, ["$: expected a JSON object"])
     version = document.get("schema_version")
-    if version != SCHEMA_VERSION:
-        raise SceneFileError(path, [f"$.schema_version: expected {SCHEMA_VERSION}, got {version!r}"])
+    if version != SCHEMA_VERSION and version not in OLDER_SCHEMA_VERSIONS:
+        readable = ", ".join(str(v) for v in OLDER_SCHEMA_VERSIONS)
+        raise SceneFileError(
+            path, [f"$.schema_version: expected {SCHEMA_VERSION} (or an older {readable}), got {version!r}"]
+        )
+    document = upgrade_document(document)
     try:
         return Scene.model_validate(document)
     except ValidationError as error:

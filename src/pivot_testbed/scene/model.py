@@ -36,7 +36,9 @@ from pivot_testbed.scene.enums import (
     YawSource,
 )
 
-SCHEMA_VERSION: Literal[1] = 1
+SCHEMA_VERSION: Literal[2] = 2
+"""2: frames record the SfM model that registered them (`Frame.sfm_model`, `Scene.sfm_models`), pose errors
+carry `tilt_deg` and `heading_deg`. Version 1 files are still read (`scene.io.upgrade_document`)."""
 DEFAULT_CAPTURE_DEVICE = "dji_drone_mini_4_pro"
 ROTATION_TOLERANCE = 1e-5
 """Largest accepted |R^T R - I| entry and |det R - 1| of a stored rotation."""
@@ -202,7 +204,8 @@ class PoseErrors(_Model):
     """Differences of one pose against a reference pose (metres, degrees).
 
     Translation errors are of the camera centres; `rotation_deg` is the geodesic angle; yaw, pitch and
-    roll differences are in the device's own angle terms, wrapped to [-180, 180).
+    roll differences are in the device's own angle terms, wrapped to [-180, 180). Yaw and roll are
+    singular at nadir; `tilt_deg` and `heading_deg` are not (`pivot_testbed.geometry.errors`).
     """
 
     reference: PoseSource
@@ -215,6 +218,12 @@ class PoseErrors(_Model):
     yaw_deg: float
     pitch_deg: float
     roll_deg: float
+    tilt_deg: float | None = None
+    """Angle between the two optical axes, degrees in [0, 180] (schema 2; filled from the poses when an
+    older file is read)."""
+    heading_deg: float | None = None
+    """Heading difference about the vertical, compared minus reference, degrees in [-180, 180); None where a
+    heading is undefined (a camera whose forward-up bisector is vertical)."""
 
 
 _FRAME_ID = re.compile(r"^(?P<trajectory>[A-Za-z0-9_.-]+)/(?P<index>\d+)$")
@@ -241,6 +250,9 @@ class Frame(_Model):
     """Whether COLMAP registered this frame (then, and only then, it has an `optimized` pose)."""
     errors: PoseErrors | None = None
     """Measured-vs-optimized pose errors, once computed."""
+    sfm_model: int | None = None
+    """Index of the COLMAP model that registered the frame (a key of `Scene.sfm_models`; schema 2). None on
+    an unregistered frame, and on registered frames of scenes that record no models (imported ones)."""
 
     @field_validator("id")
     @classmethod
@@ -261,6 +273,8 @@ class Frame(_Model):
             raise ValueError(f"frame {self.id}: optimized pose on a frame marked unregistered")
         if self.registered and not has_optimized:
             raise ValueError(f"frame {self.id}: marked registered but has no optimized pose")
+        if self.sfm_model is not None and not self.registered:
+            raise ValueError(f"frame {self.id}: SfM model {self.sfm_model} on a frame marked unregistered")
         return self
 
     @property
@@ -381,6 +395,36 @@ class TrajectoryStats(_Model):
     rotation_error_deg: ErrorSummary | None = None
 
 
+class RegistrationHealth(_Model):
+    """Whether COLMAP registered enough of the capture: the thresholds used and what fell below them.
+
+    A reconstruction that registers 3 of 32 frames is not a success; this record (and the warnings of
+    `pivot process`, errors under `--strict`) says so.
+    """
+
+    min_trajectory_rate: float = Field(ge=0.0, le=1.0)
+    """Share of a trajectory's frames below which it is named (default 0.8)."""
+    min_scene_rate: float = Field(ge=0.0, le=1.0)
+    """Share of the scene's frames below which the scene is named (default 0.9)."""
+    trajectories_below: dict[str, float] = Field(default_factory=dict)
+    """Trajectory -> its registration rate, for each under `min_trajectory_rate`."""
+    scene_rate: float = Field(ge=0.0, le=1.0)
+
+    @property
+    def ok(self) -> bool:
+        return not self.trajectories_below and self.scene_rate >= self.min_scene_rate
+
+    def problems(self) -> list[str]:
+        """One sentence per shortfall (empty when `ok`)."""
+        out = [
+            f"trajectory {name}: {rate:.1%} of its frames registered, under {self.min_trajectory_rate:.0%}"
+            for name, rate in self.trajectories_below.items()
+        ]
+        if self.scene_rate < self.min_scene_rate:
+            out.append(f"scene: {self.scene_rate:.1%} of its frames registered, under {self.min_scene_rate:.0%}")
+        return out
+
+
 class SceneStats(_Model):
     """Scene-level statistics (the columns of the PIVOT v1 scene table, plus track length)."""
 
@@ -393,6 +437,8 @@ class SceneStats(_Model):
     aabb_pose_source: PoseSource = PoseSource.OPTIMIZED
     mean_reprojection_error_px: float | None = None
     mean_track_length: float | None = None
+    registration_health: RegistrationHealth | None = None
+    """The registration check of `pivot process` (schema 2; absent in older and imported scenes)."""
 
 
 class DistanceMatrix(_Model):
@@ -446,7 +492,7 @@ class Trajectory(_Model):
 class Scene(_Model):
     """A processed scene: trajectories in an ENU world about `origin`, with statistics and distances."""
 
-    schema_version: Literal[1] = SCHEMA_VERSION
+    schema_version: Literal[2] = SCHEMA_VERSION
     name: str
     origin: GeodeticOrigin
     world_frame: Literal["ENU"] = "ENU"
@@ -456,7 +502,11 @@ class Scene(_Model):
     stats: SceneStats | None = None
     distances: list[DistanceMatrix] = Field(default_factory=list)
     sfm_model: str | None = None
-    """Folder of the COLMAP model used, relative to the scene folder (e.g. `sfm/models/0`)."""
+    """Folder of the largest COLMAP model, relative to the scene folder (e.g. `sfm/models/0`)."""
+    sfm_models: dict[int, str] = Field(default_factory=dict)
+    """Every COLMAP model kept, by index (`Frame.sfm_model`) -> folder relative to the scene folder, each
+    placed in the ENU world by its own geo-registration (schema 2; empty in older and imported scenes, whose
+    registered frames all belong to `sfm_model`)."""
     points: str | None = None
     """The sparse point cloud in the ENU world as a binary PLY, relative to the scene folder."""
     provenance: dict[str, Any] = Field(default_factory=dict)
@@ -466,6 +516,11 @@ class Scene(_Model):
     @classmethod
     def _model_path(cls, value: str | None) -> str | None:
         return None if value is None else check_relative_path(value)
+
+    @field_validator("sfm_models")
+    @classmethod
+    def _model_paths(cls, value: dict[int, str]) -> dict[int, str]:
+        return {index: check_relative_path(path) for index, path in value.items()}
 
     @model_validator(mode="after")
     def _unique(self) -> Scene:
@@ -477,6 +532,11 @@ class Scene(_Model):
                 problems.append(f"$.trajectories[{t}].name: trajectory name {trajectory.name!r} used twice")
             seen_names.add(trajectory.name)
             for f, frame in enumerate(trajectory.frames):
+                if frame.sfm_model is not None and frame.sfm_model not in self.sfm_models:
+                    problems.append(
+                        f"$.trajectories[{t}].frames[{f}].sfm_model: model {frame.sfm_model} of frame {frame.id!r} "
+                        f"is not in sfm_models (it has: {sorted(self.sfm_models)})"
+                    )
                 here = f"$.trajectories[{t}].frames[{f}].id"
                 if frame.id in seen_ids:
                     problems.append(f"{here}: frame id {frame.id!r} used twice (first at {seen_ids[frame.id]})")

@@ -2,13 +2,42 @@
 
 from __future__ import annotations
 
+import statistics
+from collections.abc import Iterable
 from typing import Any
 
-from pivot_testbed.scene.model import Scene
+from pivot_testbed.scene.model import Frame, Scene
+
+ERROR_FIELDS = (
+    "translation_m",
+    "horizontal_m",
+    "vertical_m",
+    "rotation_deg",
+    "tilt_deg",
+    "heading_deg",
+    "yaw_deg",
+    "pitch_deg",
+    "roll_deg",
+)
+"""The stored pose errors whose medians `pivot info` reports; signed ones as medians of absolute values."""
 
 
 def _rate(registered: int, frames: int) -> float:
     return registered / frames if frames else 0.0
+
+
+def error_medians(frames: Iterable[Frame]) -> dict[str, Any] | None:
+    """Medians of the stored (measured vs optimized) pose errors, absolute values for the signed ones, and
+    the frame count; None without any stored errors. A field no frame has (tilt and heading of a scene
+    written before schema 2 and not re-read) is None."""
+    records = [f.errors for f in frames if f.errors is not None]
+    if not records:
+        return None
+    out: dict[str, Any] = {"frames": len(records)}
+    for name in ERROR_FIELDS:
+        values = [abs(v) for r in records if (v := getattr(r, name)) is not None]
+        out[name] = statistics.median(values) if values else None
+    return out
 
 
 def scene_summary(scene: Scene) -> dict[str, Any]:
@@ -28,6 +57,8 @@ def scene_summary(scene: Scene) -> dict[str, Any]:
                 "registration_rate": _rate(registered, len(trajectory.frames)),
                 "pose_sources": sources,
                 "intrinsics_sources": sorted(s.value for s in trajectory.intrinsics),
+                "sfm_models": sorted({f.sfm_model for f in trajectory.frames if f.sfm_model is not None}),
+                "error_medians": error_medians(trajectory.frames),
             }
         )
     frames = sum(t["frames"] for t in trajectories)
@@ -43,5 +74,7 @@ def scene_summary(scene: Scene) -> dict[str, Any]:
         "pose_sources": sorted(s.value for s in scene.pose_sources()),
         "intrinsics_sources": sorted(s.value for s in scene.intrinsics_sources()),
         "trajectories": trajectories,
+        "error_medians": error_medians(scene.frames()),
+        "sfm_models": {str(index): path for index, path in scene.sfm_models.items()},
         "stats": None if scene.stats is None else scene.stats.model_dump(),
     }

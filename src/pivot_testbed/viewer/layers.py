@@ -15,6 +15,7 @@ Choices (documented because every consumer of unregistered frames must state one
 from __future__ import annotations
 
 import colorsys
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import StrEnum
@@ -460,11 +461,22 @@ def _error_details(frame: Frame) -> dict[str, Any] | None:
     if measured is None or optimized is None:
         return None
     errors = pose_errors(measured.matrix, optimized.matrix)
-    fields = ("translation_m", "horizontal_m", "vertical_m", "rotation_deg", "yaw_deg", "pitch_deg", "roll_deg")
+    fields = (
+        "translation_m",
+        "horizontal_m",
+        "vertical_m",
+        "rotation_deg",
+        "tilt_deg",
+        "heading_deg",
+        "yaw_deg",
+        "pitch_deg",
+        "roll_deg",
+    )
+    values = {name: float(getattr(errors, name)[0]) for name in fields}
     return {
         "reference": PoseSource.OPTIMIZED.value,
         "compared": PoseSource.MEASURED.value,
-        **{name: float(getattr(errors, name)[0]) for name in fields},
+        **{name: value if math.isfinite(value) else None for name, value in values.items()},
     }
 
 

@@ -40,7 +40,7 @@ def trajectory_table(rows: Sequence[TrajectoryRow]) -> str:
         return f"{row.field_of_view_deg[0]:.1f}×{row.field_of_view_deg[1]:.1f}°"
 
     return "**Trajectories** (errors: measured vs optimized, means)\n\n" + _table(
-        ["trajectory", "frames", "reg.", "FOV", "t (m)", "r (°)"],
+        ["trajectory", "frames", "reg.", "FOV", "t (m)", "r (°)", "tilt (°)", "heading (°)"],
         [
             [
                 r.name,
@@ -49,6 +49,8 @@ def trajectory_table(rows: Sequence[TrajectoryRow]) -> str:
                 fov(r),
                 format_number(r.mean_translation_error_m, 2),
                 format_number(r.mean_rotation_error_deg, 2),
+                format_number(r.mean_tilt_error_deg, 2),
+                format_number(r.mean_heading_error_deg, 2),
             ]
             for r in rows
         ],
@@ -90,12 +92,22 @@ def frame_markdown(details: dict[str, Any]) -> str:
         ]
     errors = details["errors"]
     if errors is not None:
-        names = ("translation_m", "horizontal_m", "vertical_m", "rotation_deg", "yaw_deg", "pitch_deg", "roll_deg")
+        names = (
+            "translation_m",
+            "horizontal_m",
+            "vertical_m",
+            "rotation_deg",
+            "tilt_deg",
+            "heading_deg",
+            "yaw_deg",
+            "pitch_deg",
+            "roll_deg",
+        )
         lines += [
             "",
             f"**Errors** ({errors['compared']} vs {errors['reference']})",
             "",
-            _table(["error", "value"], [[name, format_number(errors[name], 3)] for name in names]),
+            _table(["error", "value"], [[name, format_number(errors.get(name), 3)] for name in names]),
         ]
     if details["raw"]:
         lines += [

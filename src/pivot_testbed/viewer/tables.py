@@ -15,6 +15,7 @@ import numpy as np
 
 from pivot_testbed.distance import SceneDistances, Variant, scene_distances
 from pivot_testbed.distance.scene_matrix import aabb_diagonal_m
+from pivot_testbed.geometry.errors import pose_errors
 from pivot_testbed.scene.enums import IntrinsicsSource, PoseSource
 from pivot_testbed.scene.model import DistanceMatrix, Scene, Trajectory
 from pivot_testbed.viewer.layers import TrajectoryPoses
@@ -49,6 +50,10 @@ class TrajectoryRow:
     """Horizontal and vertical field of view, degrees."""
     mean_translation_error_m: float | None
     mean_rotation_error_deg: float | None
+    mean_tilt_error_deg: float | None = None
+    """Mean angle between the measured and optimized optical axes (meaningful at nadir, unlike yaw / roll)."""
+    mean_heading_error_deg: float | None = None
+    """Mean absolute heading difference about the vertical (`geometry.errors`)."""
 
 
 def scene_row(scene: Scene, trajectories: Sequence[TrajectoryPoses], cloud_points: int | None) -> SceneRow:
@@ -92,6 +97,28 @@ def _field_of_view(trajectory: Trajectory) -> tuple[float, float] | None:
     return None
 
 
+def _tilt_heading_deg(trajectory: Trajectory) -> tuple[np.ndarray, np.ndarray]:
+    """Measured-vs-optimized tilt and absolute heading errors per frame (stored, else from the poses; NaN
+    where a frame has neither)."""
+    tilt, heading = np.full(len(trajectory.frames), np.nan), np.full(len(trajectory.frames), np.nan)
+    for i, frame in enumerate(trajectory.frames):
+        stored = frame.errors
+        if (
+            stored is not None
+            and stored.reference is PoseSource.OPTIMIZED
+            and stored.compared is PoseSource.MEASURED
+            and stored.tilt_deg is not None
+        ):
+            tilt[i] = stored.tilt_deg
+            heading[i] = np.nan if stored.heading_deg is None else abs(stored.heading_deg)
+            continue
+        measured, optimized = frame.pose(PoseSource.MEASURED), frame.pose(PoseSource.OPTIMIZED)
+        if measured is not None and optimized is not None:
+            errors = pose_errors(measured.matrix, optimized.matrix)
+            tilt[i], heading[i] = errors.tilt_deg[0], abs(errors.heading_deg[0])
+    return tilt, heading
+
+
 def trajectory_row(trajectory: Trajectory, poses: TrajectoryPoses) -> TrajectoryRow:
     """A trajectory's registration, field of view and mean errors: stored `TrajectoryStats` first, else computed."""
     stats = trajectory.stats
@@ -100,6 +127,7 @@ def trajectory_row(trajectory: Trajectory, poses: TrajectoryPoses) -> Trajectory
     fov = stats.field_of_view_deg if stats is not None and stats.field_of_view_deg else _field_of_view(trajectory)
     translation = stats.translation_error_m if stats is not None else None
     rotation = stats.rotation_error_deg if stats is not None else None
+    tilt, heading = _tilt_heading_deg(trajectory)
     return TrajectoryRow(
         name=trajectory.name,
         frames=stats.frames if stats is not None else frames,
@@ -108,6 +136,8 @@ def trajectory_row(trajectory: Trajectory, poses: TrajectoryPoses) -> Trajectory
         field_of_view_deg=fov,
         mean_translation_error_m=translation.mean if translation else _finite_mean(poses.translation_error_m),
         mean_rotation_error_deg=rotation.mean if rotation else _finite_mean(poses.rotation_error_deg),
+        mean_tilt_error_deg=_finite_mean(tilt),
+        mean_heading_error_deg=_finite_mean(heading),
     )
 
 
