@@ -11,6 +11,7 @@ from rich.console import Console
 from rich.table import Table
 
 from pivot_testbed.scene.io import load_scene, scene_json_schema
+from pivot_testbed.scene.model import Scene
 from pivot_testbed.scene.summary import scene_summary
 
 console = Console()
@@ -28,17 +29,19 @@ def info(
     scene_path: SceneArg,
     as_json: JsonOpt = False,
     ground_truth: Annotated[
-        Path | None, typer.Option(help="A synthetic capture's ground_truth.json: adds pose accuracy against it.")
+        Path | None,
+        typer.Option(
+            help="True cameras to score the poses against: a synthetic capture (folder or ground_truth.json), a "
+            "poses CSV in the generic adapter's columns, or a COLMAP model folder (images matched by name). "
+            "Reports unaligned, Sim3-aligned and relative errors."
+        ),
     ] = None,
 ) -> None:
     """Summarise a scene: trajectories, frames per trajectory, registration, the pose and intrinsics sources."""
     scene = load_scene(scene_path)
     summary = scene_summary(scene)
     if ground_truth is not None:
-        from pivot_testbed.synth.ground_truth import read_ground_truth
-        from pivot_testbed.synth.truth_in_scene import accuracy
-
-        summary["accuracy"] = accuracy(scene, read_ground_truth(ground_truth))
+        summary["accuracy"], summary["ground_truth"] = _accuracy(scene, ground_truth)
     if as_json:
         typer.echo(json.dumps(summary, indent=2))
         return
@@ -85,23 +88,74 @@ def info(
                 highlight=False,
             )
     if "accuracy" in summary:
-        accuracy_table = Table(title="pose accuracy against the ground truth (no alignment)", title_justify="left")
-        for column in ("poses", "frames", "t median (m)", "t RMSE (m)", "R median (deg)", "R RMSE (deg)"):
+        accuracy_table = Table(
+            title=f"pose accuracy against the ground truth ({summary['ground_truth']['kind']}; medians)",
+            title_justify="left",
+        )
+        for column in (
+            "poses",
+            "frames",
+            "t (m)",
+            "t RMSE (m)",
+            "R (deg)",
+            "tilt (deg)",
+            "heading (deg)",
+            "Sim3: t (m)",
+            "Sim3: R (deg)",
+            "relative: t (m)",
+            "relative: R (deg)",
+        ):
             accuracy_table.add_column(column, justify="left" if column == "poses" else "right")
         for source, values in summary["accuracy"].items():
+            after, relative = values.get("after_sim3") or {}, values.get("relative") or {}
             accuracy_table.add_row(
                 source,
                 str(values["frames"]),
-                *(f"{values[k]:.3f}" for k in ("translation_median_m", "translation_rmse_m")),
-                *(f"{values[k]:.3f}" for k in ("rotation_median_deg", "rotation_rmse_deg")),
+                *(
+                    _cell(k, values.get(k))
+                    for k in (
+                        "translation_median_m",
+                        "translation_rmse_m",
+                        "rotation_median_deg",
+                        "tilt_median_deg",
+                        "heading_median_deg",
+                    )
+                ),
+                *(_cell(k, after.get(k)) for k in ("translation_median_m", "rotation_median_deg")),
+                *(_cell(k, relative.get(k)) for k in ("translation_median_m", "rotation_median_deg")),
             )
         console.print(accuracy_table)
+        if summary["ground_truth"]["kind"] == "colmap_model":
+            console.print(
+                "unaligned errors hold only if the true model is in the scene's ENU world; Sim3 and relative always"
+            )
     console.print(
         f"registered {summary['registered']}/{summary['frames']} ({summary['registration_rate']:.1%}); "
         f"pose sources: {', '.join(summary['pose_sources'])}; origin "
         f"{summary['origin']['latitude_deg']:.6f}, {summary['origin']['longitude_deg']:.6f}, "
         f"{summary['origin']['height_m']:.1f} m"
     )
+
+
+def _accuracy(scene: Scene, path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Accuracy against `path` (a synthetic capture's truth, a poses CSV, a COLMAP model), and what it was."""
+    from pivot_testbed.synth.outside_truth import accuracy_against, read_outside_truth
+
+    if path.name == "ground_truth.json" or (path / "ground_truth.json").is_file():
+        from pivot_testbed.synth.ground_truth import read_ground_truth
+        from pivot_testbed.synth.truth_in_scene import accuracy
+
+        return accuracy(scene, read_ground_truth(path)), {"kind": "synthetic", "path": str(path)}
+    if not path.exists():
+        raise ValueError(f"--ground-truth {path}: not found")
+    truth, kind = read_outside_truth(path, scene)
+    frames = sum(1 for _ in scene.frames())
+    return accuracy_against(scene, truth), {
+        "kind": kind,
+        "path": str(path),
+        "matched_frames": len(truth),
+        "frames": frames,
+    }
 
 
 ERROR_COLUMNS = {

@@ -14,12 +14,11 @@ from typing import Any
 
 import numpy as np
 
-from pivot_testbed.geometry.alignment import umeyama
-from pivot_testbed.geometry.errors import pose_errors, summarize
 from pivot_testbed.geometry.geodesy import reexpress_poses
 from pivot_testbed.scene.enums import CaptureMode, IntrinsicsSource, PoseSource
 from pivot_testbed.scene.model import Frame, Intrinsics, Pose, Scene, Trajectory
 from pivot_testbed.synth.ground_truth import GroundTruth
+from pivot_testbed.synth.outside_truth import accuracy_against
 
 
 def _truth_key(trajectory: Trajectory, frame: Frame) -> tuple[str, int | None]:
@@ -71,40 +70,7 @@ def accuracy(scene: Scene, truth: GroundTruth) -> dict[str, Any]:
     """Measured and optimized poses against the truth: medians and RMSEs (metres, degrees), no alignment.
 
     `after_sim3` adds the medians once the poses are Sim3-aligned to the truth, which separates the
-    shape of the reconstruction from its placement (which the GPS priors decide).
+    shape of the reconstruction from its placement (which the GPS priors decide); `relative` the errors
+    between consecutive frames (`synth.outside_truth.accuracy_against`).
     """
-    poses = true_poses_in_scene(scene, truth)
-    out: dict[str, Any] = {}
-    for source in (PoseSource.MEASURED, PoseSource.OPTIMIZED):
-        frames = [f for f in scene.frames() if source in f.poses]
-        if not frames:
-            continue
-        errors = pose_errors(
-            np.array([f.poses[source].matrix for f in frames]), np.array([poses[f.id] for f in frames])
-        )
-        translation = summarize(errors.translation_m)
-        rotation = summarize(errors.rotation_deg)
-        out[source.value] = {
-            "frames": len(frames),
-            "translation_median_m": translation.median,
-            "translation_rmse_m": translation.rmse,
-            "rotation_median_deg": rotation.median,
-            "rotation_rmse_deg": rotation.rmse,
-            "horizontal_median_m": float(np.median(errors.horizontal_m)),
-            "vertical_median_m": float(np.median(np.abs(errors.vertical_m))),
-        }
-        if len(frames) >= 3:
-            out[source.value]["after_sim3"] = _after_sim3(frames, source, poses)
-    return out
-
-
-def _after_sim3(frames: list[Frame], source: PoseSource, truth: dict[str, np.ndarray]) -> dict[str, float]:
-    """Errors once the poses are Sim3-aligned to the truth: the shape, without the placement."""
-    estimated = np.array([f.poses[source].matrix for f in frames])
-    true = np.array([truth[f.id] for f in frames])
-    aligned = umeyama(estimated[:, :3, 3], true[:, :3, 3], with_scale=True).apply_poses(estimated)
-    errors = pose_errors(aligned, true)
-    return {
-        "translation_median_m": float(np.median(errors.translation_m)),
-        "rotation_median_deg": float(np.median(errors.rotation_deg)),
-    }
+    return accuracy_against(scene, true_poses_in_scene(scene, truth))
