@@ -47,7 +47,14 @@ def process(
     ] = None,
     max_frames: Annotated[int | None, typer.Option(help="Cap on kept video frames per trajectory.")] = None,
     max_image_size: Annotated[int, typer.Option(help="Longest side for COLMAP's feature extraction (px).")] = 1600,
-    max_num_features: Annotated[int, typer.Option(help="Most SIFT features per image.", min=1)] = 8192,
+    max_num_features: Annotated[
+        int,
+        typer.Option(
+            help="SIFT features kept per image, counted before COLMAP adds a keypoint per further dominant "
+            "orientation: an image can end up with more keypoints than this (up to twice as many).",
+            min=1,
+        ),
+    ] = 8192,
     matching: Annotated[MatchingPlan, typer.Option(help="Matching plan.")] = MatchingPlan.SEQUENTIAL_SPATIAL,
     global_ba_ratio: Annotated[
         float,
@@ -86,6 +93,20 @@ def process(
             "preset and seed, else the SCENE folder's name)."
         ),
     ] = None,
+    strict: Annotated[
+        bool,
+        typer.Option(
+            help="Make the registration check an error (exit 2, no scene.json written): a trajectory under "
+            "--min-trajectory-registration or a scene under --min-scene-registration registered."
+        ),
+    ] = False,
+    min_trajectory_registration: Annotated[
+        float,
+        typer.Option(help="Share of a trajectory's frames that must register, else a warning.", min=0.0, max=1.0),
+    ] = 0.8,
+    min_scene_registration: Annotated[
+        float, typer.Option(help="Share of the scene's frames that must register, else a warning.", min=0.0, max=1.0)
+    ] = 0.9,
     attach_ground_truth: Annotated[
         bool,
         typer.Option(
@@ -111,6 +132,8 @@ def process(
         calibration_files=_calibrations(calibration or []),
         utc_offset_hours=utc_offset_hours,
         takeoff_height_m=takeoff_height_m,
+        min_trajectory_registration=min_trajectory_registration,
+        min_scene_registration=min_scene_registration,
     )
     with show_progress(console) as shown:
 
@@ -123,7 +146,7 @@ def process(
         def on_step(step: str) -> None:
             shown.update("stages", STAGES.index(Stage.SFM), len(STAGES), f"stage sfm ({step})")
 
-        report = process_capture(raw, scene, config, from_stage, name, on_image, on_stage, on_step)
+        report = process_capture(raw, scene, config, from_stage, name, on_image, on_stage, on_step, strict=strict)
         shown.update("stages", len(STAGES), len(STAGES))
     if attach_ground_truth:
         from pivot_testbed.synth.ground_truth import read_ground_truth

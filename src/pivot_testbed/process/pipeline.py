@@ -5,6 +5,12 @@ with the fingerprint of the inputs and settings in `.pivot/state.json`. A re-run
 continues after the last finished stage; `from_stage` redoes from a stage on; changed settings or a
 changed capture folder redo everything. The final `scene.json` is written only by the last stage, so
 a failure never replaces a good scene with a partial one, and nothing already processed is lost.
+
+Registration check: a trajectory with less than `config.min_trajectory_registration` of its frames
+registered, or a scene under `config.min_scene_registration`, is a warning naming them (also recorded in
+`scene.json` under `stats.registration_health`). With `strict`, it is a `RegistrationError` raised after
+the stats stage and before the write stage: no `scene.json` is written (one from an earlier run stays as
+it was), the stages done so far are kept, and a run without `strict` writes the scene at once.
 """
 
 from __future__ import annotations
@@ -58,6 +64,23 @@ class ProcessReport:
     cpu_seconds: dict[str, float] = field(default_factory=dict)
     """CPU seconds of this process (all threads), same keys: steadier than wall time on a shared machine."""
     warnings: list[str] = field(default_factory=list)
+
+
+class RegistrationError(ValueError):
+    """`--strict`: too few frames registered (the message names the trajectories and shares)."""
+
+
+def _check_registration(scene: Scene, strict: bool) -> list[str]:
+    """The registration check's problems; raises `RegistrationError` with them when `strict`."""
+    health = scene.stats.registration_health if scene.stats is not None else None
+    problems = [] if health is None else health.problems()
+    if strict and problems:
+        raise RegistrationError(
+            "registration check failed (--strict; no scene.json written): "
+            + "; ".join(problems)
+            + ". Processing stopped after the stats stage; run again without --strict to write the scene as it is"
+        )
+    return problems
 
 
 COLMAP_TIMINGS = ("sfm.features", "sfm.matching", "sfm.mapping")
@@ -179,11 +202,13 @@ def process_capture(
     progress: Progress | None = None,
     on_stage: Callable[[Stage], None] | None = None,
     on_step: Callable[[str], None] | None = None,
+    strict: bool = False,
 ) -> ProcessReport:
     """Run (or resume) every stage; returns the final scene and what ran.
 
     `progress` follows the images of the frames stage, `on_stage` each stage as it starts, `on_step` each
-    step of the sfm stage (`features`, `matching`, `mapping`, `georegistration`) as it starts.
+    step of the sfm stage (`features`, `matching`, `mapping`, `georegistration`) as it starts. `strict`
+    makes the registration check an error (module docstring).
     """
     config = config or ProcessConfig()
     raw = read_raw_capture(raw_dir, config.calibration_files)
@@ -194,6 +219,8 @@ def process_capture(
         first, scene = state.resume_point(from_stage)
         report = ProcessReport(scene_dir=scene_dir, skipped=STAGES[:first])
         for stage in STAGES[first:]:
+            if stage is Stage.WRITE and scene is not None:
+                _check_registration(scene, strict)
             if on_stage:
                 on_stage(stage)
             log.info("stage %s: start", stage.value)
@@ -210,6 +237,9 @@ def process_capture(
             save_scene(scene, scene_dir)
             state.finish(STAGES[-1], scene)
         report.scene = scene
+        if scene is not None:
+            report.warnings.extend(scene.provenance.get("sfm", {}).get("warnings", []))
+            report.warnings.extend(_check_registration(scene, strict))
         log.info("timings: %s", timing_summary(report.seconds))
         log.info("CPU timings: %s", timing_summary(report.cpu_seconds))
         for warning in report.warnings:
@@ -247,7 +277,7 @@ def _run_stage(
         report.cpu_seconds.update({f"sfm.{k}": v for k, v in timings.cpu_s.items()})
         return scene
     if stage is Stage.STATS:
-        return run_stats_stage(scene)
+        return run_stats_stage(scene, config.min_trajectory_registration, config.min_scene_registration)
     provenance: dict[str, Any] = dict(scene.provenance)
     provenance.update({"package": f"pivot-testbed {__version__}", "process": config.as_dict(), "raw": str(raw.root)})
     final = scene.model_copy(update={"provenance": provenance})

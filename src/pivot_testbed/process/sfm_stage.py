@@ -17,17 +17,19 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from pivot_testbed.process.config import ProcessConfig
 from pivot_testbed.process.frames_stage import IMAGES_DIR
 from pivot_testbed.scene.enums import IntrinsicsSource, PoseSource
 from pivot_testbed.scene.model import Pose, Scene
-from pivot_testbed.scene.points import write_points_ply
+from pivot_testbed.scene.points import PointCloud, write_points_ply
 from pivot_testbed.sfm.database import SfmCamera, SfmImage, build_database
 from pivot_testbed.sfm.georegister import GeoRegistration, GeoRegistrationOptions, georegister
-from pivot_testbed.sfm.mapping import map_incremental
+from pivot_testbed.sfm.mapping import MIN_MODEL_FRAMES, MappingResult, map_incremental
 from pivot_testbed.sfm.matching import match
 from pivot_testbed.sfm.results import SfmResult, read_model, transform_model
 
@@ -149,10 +151,149 @@ def check_frame(scene: Scene, result: SfmResult, sigmas: float) -> float:
     return median
 
 
+ATTITUDE_CHECK_SIGMAS = 5.0
+"""A placed model whose rotation differs from the measured attitudes (their mean offset) by more than this many
+per-trajectory bias sigmas of the attitude error model (`GeoRegistrationOptions`: yaw 2 deg, tilt 0.5 deg by
+default, so 10 deg and 2.5 deg) is a warning."""
+
+
+def attitude_disagreement(
+    scene: Scene, result: SfmResult, options: GeoRegistrationOptions | None
+) -> dict[str, Any] | None:
+    """How far a placed model's rotation is from the measured attitudes: the mean world-frame rotation from the
+    placed to the measured camera orientations, split into yaw (about up) and tilt (about a horizontal axis),
+    degrees, with the bounds the attitudes' error model allows and a warning when beyond them; None without
+    measured attitudes."""
+    by_name = {_image_name(f.image): f for f in scene.frames()}
+    pairs = [
+        (by_name[name].poses[PoseSource.MEASURED].rotation, pose[:3, :3])
+        for name, pose in result.world_from_cam.items()
+        if name in by_name and PoseSource.MEASURED in by_name[name].poses
+    ]
+    if not pairs:
+        return None
+    deltas = Rotation.from_matrix(np.array([measured @ placed.T for measured, placed in pairs]))
+    rotvec_deg = np.degrees(deltas.mean().as_rotvec())
+    yaw_deg, tilt_deg = float(rotvec_deg[2]), float(np.hypot(rotvec_deg[0], rotvec_deg[1]))
+    model = options or GeoRegistrationOptions()
+    yaw_bound, tilt_bound = (ATTITUDE_CHECK_SIGMAS * s for s in (model.yaw_bias_sigma_deg, model.tilt_bias_sigma_deg))
+    record: dict[str, Any] = {
+        "frames": len(pairs),
+        "yaw_deg": yaw_deg,
+        "tilt_deg": tilt_deg,
+        "yaw_bound_deg": yaw_bound,
+        "tilt_bound_deg": tilt_bound,
+    }
+    if abs(yaw_deg) > yaw_bound or tilt_deg > tilt_bound:
+        record["warning"] = (
+            f"the placed model's rotation disagrees with the measured attitudes of its {len(pairs)} frames by "
+            f"{tilt_deg:.1f} deg of tilt and {yaw_deg:+.1f} deg of yaw, beyond the {tilt_bound:.1f} / {yaw_bound:.1f} "
+            "deg they allow"
+            + (
+                " (--no-georegister: COLMAP's placement by positions alone; geo-registration would use the attitudes)"
+                if options is None
+                else ""
+            )
+        )
+    return record
+
+
+@dataclass(frozen=True)
+class PlacedModel:
+    """A kept COLMAP model, moved into the ENU world by its own geo-registration."""
+
+    index: int
+    result: SfmResult
+    georegistration: dict[str, Any] | None
+    """The placement's summary (`GeoRegistration.summary`), `{"skipped": why}`, or None when not asked for."""
+    attitude_check: dict[str, Any] | None = None
+    """`attitude_disagreement` of the placed model."""
+
+
+def place_model(
+    scene: Scene, model_dir: Path, index: int, config: ProcessConfig, result: SfmResult | None = None
+) -> tuple[PlacedModel, float]:
+    """Geo-register one model on disk (in place; `result`: the model as already read) and check it is in the
+    scene frame; also returns the median measured-to-optimized centre distance (`check_frame`, which raises
+    when the model is not in the frame)."""
+    result = result or read_model(model_dir)
+    record: dict[str, Any] | None = None
+    if config.georegistration is not None:
+        try:
+            registration = georegister_model(scene, result, config.georegistration)
+        except ValueError as error:  # too few or collinear frames: COLMAP's placement is all there is
+            log.warning("model %d: geo-registration skipped, COLMAP's pose-prior placement kept: %s", index, error)
+            record = {"skipped": str(error)}
+        else:
+            transform_model(model_dir, registration.transform)
+            result = read_model(model_dir)
+            record = registration.summary()
+    check = attitude_disagreement(scene, result, config.georegistration)
+    if check is not None and "warning" in check:
+        log.warning("model %d: %s", index, check["warning"])
+    return PlacedModel(index, result, record, check), check_frame(scene, result, config.frame_sanity_sigmas)
+
+
+def place_models(
+    scene: Scene, mapping: MappingResult, config: ProcessConfig
+) -> tuple[list[PlacedModel], dict[int, str]]:
+    """The largest model and every other of at least `MIN_MODEL_FRAMES` images, each placed by its own priors,
+    largest first; and the models left out, with why. The largest model must be in the scene frame (else the
+    stage stops, as with one model); a smaller one that is not is left out with a warning, and so is one all of
+    whose frames a larger model holds (COLMAP lets models share images): it would add only duplicate points."""
+    placed: list[PlacedModel] = []
+    dropped: dict[int, str] = {}
+    covered: set[str] = set()
+    for index in mapping.by_size():
+        size = mapping.registered_per_model[index]
+        if placed and size < MIN_MODEL_FRAMES:  # the largest is kept whatever its size, as it always was
+            dropped[index] = f"{size} registered images, fewer than {MIN_MODEL_FRAMES}"
+            continue
+        result = read_model(mapping.model_dir(index))
+        if placed and not set(result.world_from_cam) - covered:
+            dropped[index] = "every frame of it is in a larger model"
+            continue
+        try:
+            model, _ = place_model(scene, mapping.model_dir(index), index, config, result)
+        except ValueError as error:
+            if not placed:
+                raise
+            log.warning("model %d (%d images) left out: %s", index, size, error)
+            dropped[index] = str(error)
+            continue
+        placed.append(model)
+        covered |= set(model.result.world_from_cam)
+    return placed, dropped
+
+
+def _combined_points(models: list[PlacedModel]) -> tuple[PointCloud, float, float]:
+    """All kept models' points (all in the ENU world), their mean reprojection error and track length
+    (COLMAP's own numbers for a single model)."""
+    if len(models) == 1:
+        only = models[0].result
+        return only.points, only.mean_reprojection_error_px, only.mean_track_length
+    positions = np.concatenate([m.result.points.positions_m for m in models])
+    colors = np.concatenate([m.result.points.colors_rgb for m in models])
+    errors = np.concatenate([m.result.point_errors_px for m in models])
+    tracks = np.concatenate([m.result.track_lengths for m in models])
+    return (
+        PointCloud(positions, colors),
+        float(errors.mean()) if errors.size else 0.0,
+        float(tracks.mean()) if tracks.size else 0.0,
+    )
+
+
 def run_sfm_stage(
     scene: Scene, scene_dir: Path, config: ProcessConfig, on_step: Callable[[str], None] | None = None
 ) -> tuple[Scene, SfmTimings]:
-    """Features, matching, mapping; returns the scene with optimized poses, intrinsics and points."""
+    """Features, matching, mapping; returns the scene with optimized poses, intrinsics and points.
+
+    Every model COLMAP made of at least `MIN_MODEL_FRAMES` images is kept and placed in the world by its own
+    measured poses, so a trajectory that COLMAP could not connect to the rest still gets optimized poses. A
+    frame in several models (COLMAP lets them overlap a little) takes its pose from the largest; a
+    trajectory's optimized intrinsics come from the model holding most of its frames. Each frame records
+    its model (`Frame.sfm_model`).
+    """
     sfm_dir = scene_dir / SFM_DIR
     cameras, images = sfm_inputs(scene)
     timings = SfmTimings(on_step=on_step)
@@ -176,42 +317,49 @@ def run_sfm_stage(
             options=config.mapping,
         )
     with timings.step("georegistration"):
-        result = read_model(mapping.best_dir)
-        registration, georegistration_record = None, None
-        if config.georegistration is not None:
-            try:
-                registration = georegister_model(scene, result, config.georegistration)
-            except ValueError as error:  # too few or collinear frames: COLMAP's placement is all there is
-                log.warning("geo-registration skipped, COLMAP's pose-prior placement kept: %s", error)
-                georegistration_record = {"skipped": str(error)}
-            else:
-                transform_model(mapping.best_dir, registration.transform)
-                result = read_model(mapping.best_dir)
-                georegistration_record = registration.summary()
-    check_frame(scene, result, config.frame_sanity_sigmas)
+        models, dropped = place_models(scene, mapping, config)
 
     out = scene.model_copy(deep=True)
     for trajectory in out.trajectories:
-        optimized = result.intrinsics.get(camera_ids[trajectory.name])
+        frames_in: dict[int, int] = {}
         for frame in trajectory.frames:
-            world_from_cam = result.world_from_cam.get(_image_name(frame.image))
-            frame.registered = world_from_cam is not None
+            name = _image_name(frame.image)
+            model = next((m for m in models if name in m.result.world_from_cam), None)
             frame.poses.pop(PoseSource.OPTIMIZED, None)
-            if world_from_cam is not None:
-                frame.poses[PoseSource.OPTIMIZED] = Pose.from_matrix(world_from_cam)
-        if optimized is not None and trajectory.registered_frames():
-            optimized.rms_px = None
-            trajectory.intrinsics[IntrinsicsSource.OPTIMIZED] = optimized
-    write_points_ply(scene_dir / POINTS_FILE, result.points)
+            frame.registered = model is not None
+            frame.sfm_model = None if model is None else model.index
+            if model is not None:
+                frame.poses[PoseSource.OPTIMIZED] = Pose.from_matrix(model.result.world_from_cam[name])
+                frames_in[model.index] = frames_in.get(model.index, 0) + 1
+        trajectory.intrinsics.pop(IntrinsicsSource.OPTIMIZED, None)
+        if frames_in:
+            most = max(frames_in, key=lambda index: (frames_in[index], -index))
+            optimized = next(m for m in models if m.index == most).result.intrinsics.get(camera_ids[trajectory.name])
+            if optimized is not None:
+                optimized.rms_px = None
+                trajectory.intrinsics[IntrinsicsSource.OPTIMIZED] = optimized
+    points, reprojection_error_px, track_length = _combined_points(models)
+    write_points_ply(scene_dir / POINTS_FILE, points)
     out.sfm_model = mapping.best_dir.relative_to(scene_dir).as_posix()
+    out.sfm_models = {m.index: mapping.model_dir(m.index).relative_to(scene_dir).as_posix() for m in models}
     out.points = POINTS_FILE
     out.provenance["sfm"] = {
         "registered_per_model": mapping.registered_per_model,
         "model_used": mapping.best_index,
-        "mean_reprojection_error_px": result.mean_reprojection_error_px,
-        "mean_track_length": result.mean_track_length,
-        "sparse_points": len(result.points),
+        "models_kept": [m.index for m in models],
+        "models_left_out": dropped,
+        "min_model_frames": MIN_MODEL_FRAMES,
+        "mean_reprojection_error_px": reprojection_error_px,
+        "mean_track_length": track_length,
+        "sparse_points": len(points),
         "matching": config.matching.value,
-        "georegistration": georegistration_record,
+        "georegistration": models[0].georegistration,
+        "georegistration_per_model": {m.index: m.georegistration for m in models},
+        "attitude_check_per_model": {m.index: m.attitude_check for m in models},
+        "warnings": [
+            f"SfM model {m.index}: {m.attitude_check['warning']}"
+            for m in models
+            if m.attitude_check is not None and "warning" in m.attitude_check
+        ],
     }
     return Scene.model_validate(out.model_dump()), timings

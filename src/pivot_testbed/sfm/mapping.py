@@ -1,4 +1,4 @@
-"""Incremental mapping with position priors; every model is kept, the largest is used."""
+"""Incremental mapping with position priors; every model of at least `MIN_MODEL_FRAMES` images is kept."""
 
 from __future__ import annotations
 
@@ -10,6 +10,11 @@ from typing import Any
 import pycolmap
 
 from pivot_testbed.sfm.colmap_log import quiet_colmap
+
+MIN_MODEL_FRAMES = 10
+"""Fewest registered images of a model that is kept (COLMAP's `min_model_size`, whose default this is, set
+explicitly): the mapper drops smaller models itself, and ten frames are enough to place a model by its own
+position priors (three non-collinear ones would do)."""
 
 
 @dataclass(frozen=True)
@@ -33,8 +38,9 @@ class MappingOptions:
     local_ba_images: int = 6
     """Images in each local bundle adjustment [`mapper.ba_local_num_images`]."""
     multiple_models: bool = True
-    """Start further models when the first leaves images unregistered [`multiple_models`]; the largest
-    model is used. Off, a first model that stops early (a weak initial pair) is all there is."""
+    """Start further models when the first leaves images unregistered [`multiple_models`]; every model of
+    at least `MIN_MODEL_FRAMES` images is kept, each placed by its own priors. Off, a first model that stops
+    early (a weak initial pair) is all there is."""
     extract_colors: bool = True
     """Colour the sparse points from the images [`extract_colors`]."""
     num_threads: int = 1
@@ -58,9 +64,15 @@ class MappingOptions:
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
 
-    def pipeline_options(self, use_priors: bool, seed: int) -> pycolmap.IncrementalPipelineOptions:
-        """COLMAP's options for these settings (with priors: the pose-prior mapper's)."""
+    def pipeline_options(
+        self, use_priors: bool, seed: int, image_names: list[str] | None = None
+    ) -> pycolmap.IncrementalPipelineOptions:
+        """COLMAP's options for these settings (with priors: the pose-prior mapper's), optionally mapping only
+        `image_names` (names below the image root)."""
         options = pycolmap.IncrementalPipelineOptions()
+        options.min_model_size = MIN_MODEL_FRAMES
+        if image_names:
+            options.image_names = list(image_names)
         options.use_prior_position = use_priors
         options.use_robust_loss_on_prior_position = use_priors
         options.random_seed = seed
@@ -87,6 +99,13 @@ class MappingResult:
     def best_dir(self) -> Path:
         return self.models_dir / str(self.best_index)
 
+    def model_dir(self, index: int) -> Path:
+        return self.models_dir / str(index)
+
+    def by_size(self) -> list[int]:
+        """Model indices, most registered images first (ties: lower index first)."""
+        return sorted(self.registered_per_model, key=lambda index: (-self.registered_per_model[index], index))
+
 
 def map_incremental(
     database_path: Path,
@@ -95,13 +114,15 @@ def map_incremental(
     use_priors: bool = True,
     seed: int = 0,
     options: MappingOptions | None = None,
+    image_names: list[str] | None = None,
 ) -> MappingResult:
-    """Run COLMAP's incremental mapper (with priors: the pose-prior mapper) into `models_dir`."""
+    """Run COLMAP's incremental mapper (with priors: the pose-prior mapper) into `models_dir`, on every image
+    of the database or only on `image_names`."""
     quiet_colmap()
     if models_dir.exists():
         shutil.rmtree(models_dir)
     models_dir.mkdir(parents=True)
-    pipeline = (options or MappingOptions()).pipeline_options(use_priors, seed)
+    pipeline = (options or MappingOptions()).pipeline_options(use_priors, seed, image_names)
     models = pycolmap.incremental_mapping(str(database_path), str(image_root), str(models_dir), options=pipeline)
     if not models:
         raise ValueError(

@@ -279,18 +279,8 @@ def _camera_intrinsics(scene: Scene, model_dir: Path, source: IntrinsicsSource) 
     return out
 
 
-def refit_scene_poses(scene: Scene, scene_dir: Path, source: IntrinsicsSource, cache: Path | None = None) -> SceneRefit:
-    """The scene's optimized poses refit with its `source` intrinsics fixed, from its COLMAP model (cached in
-    `cache`, default `$PIVOT_CACHE_DIR/pose-refit`)."""
-    if source is IntrinsicsSource.OPTIMIZED:
-        raise ValueError("pose refit: the optimized poses already belong with the optimized intrinsics")
-    if scene.sfm_model is None or not (scene_dir / scene.sfm_model).is_dir():
-        where = "none recorded" if scene.sfm_model is None else f"{scene_dir / scene.sfm_model} is missing"
-        raise ValueError(
-            f"scene {scene.name!r}: optimized poses matched to the {source.value} intrinsics need its COLMAP model "
-            f'({where}); use the reused optimized poses instead (pose_fit = "reused")'
-        )
-    model_dir = scene_dir / scene.sfm_model
+def _refit_model(scene: Scene, model_dir: Path, source: IntrinsicsSource, cache: Path | None) -> SceneRefit:
+    """One COLMAP model's refit (frame id -> pose, its points), from the cache when there."""
     intrinsics = _camera_intrinsics(scene, model_dir, source)
     key = _cache_key(model_dir, intrinsics)
     folder = (cache or cache_dir() / "pose-refit") / key
@@ -312,6 +302,57 @@ def refit_scene_poses(scene: Scene, scene_dir: Path, source: IntrinsicsSource, c
     }
     atomic_write_text(poses_file, json.dumps(document) + "\n")
     return SceneRefit(source, poses, result.points, result.stats, key, cached=False)
+
+
+def _combined(scene: Scene, refits: dict[int, SceneRefit], source: IntrinsicsSource) -> SceneRefit:
+    """The refits of several models as one: each frame's pose from the model that registered it (`Frame.sfm_model`),
+    all points, the statistics pooled (means weighted by observations, placement RMS by frames)."""
+    poses = {
+        f.id: refits[f.sfm_model].world_from_cam[f.id]
+        for f in scene.frames()
+        if f.sfm_model in refits and f.id in refits[f.sfm_model].world_from_cam
+    }
+    all_stats = [r.stats for r in refits.values()]
+    observations = sum(s.observations for s in all_stats) or 1
+    frames = [sum(1 for f in scene.frames() if f.sfm_model == index) or 1 for index in refits]
+    stats = RefitStats(
+        reprojection_before_px=sum(s.reprojection_before_px * s.observations for s in all_stats) / observations,
+        reprojection_after_px=sum(s.reprojection_after_px * s.observations for s in all_stats) / observations,
+        points=sum(s.points for s in all_stats),
+        observations=sum(s.observations for s in all_stats),
+        filtered_observations=sum(s.filtered_observations for s in all_stats),
+        placement_rmse_m=float(
+            np.sqrt(sum(n * s.placement_rmse_m**2 for n, s in zip(frames, all_stats, strict=True)) / sum(frames))
+        ),
+        seconds=sum(s.seconds for s in all_stats),
+    )
+    points = PointCloud(
+        np.concatenate([r.points.positions_m for r in refits.values()]),
+        np.concatenate([r.points.colors_rgb for r in refits.values()]),
+    )
+    key = hashlib.sha256(" ".join(r.cache_key for r in refits.values()).encode()).hexdigest()
+    return SceneRefit(source, poses, points, stats, key, cached=all(r.cached for r in refits.values()))
+
+
+def refit_scene_poses(scene: Scene, scene_dir: Path, source: IntrinsicsSource, cache: Path | None = None) -> SceneRefit:
+    """The scene's optimized poses refit with its `source` intrinsics fixed, from its COLMAP model (cached in
+    `cache`, default `$PIVOT_CACHE_DIR/pose-refit`). A scene with several models (`Scene.sfm_models`) has each
+    refit and placed on its own optimized poses, and the results joined."""
+    if source is IntrinsicsSource.OPTIMIZED:
+        raise ValueError("pose refit: the optimized poses already belong with the optimized intrinsics")
+    if scene.sfm_model is None or not (scene_dir / scene.sfm_model).is_dir():
+        where = "none recorded" if scene.sfm_model is None else f"{scene_dir / scene.sfm_model} is missing"
+        raise ValueError(
+            f"scene {scene.name!r}: optimized poses matched to the {source.value} intrinsics need its COLMAP model "
+            f'({where}); use the reused optimized poses instead (pose_fit = "reused")'
+        )
+    if len(scene.sfm_models) <= 1:
+        return _refit_model(scene, scene_dir / scene.sfm_model, source, cache)
+    missing = [path for path in scene.sfm_models.values() if not (scene_dir / path).is_dir()]
+    if missing:
+        raise ValueError(f"scene {scene.name!r}: pose refit: COLMAP model folder(s) {missing} missing")
+    refits = {index: _refit_model(scene, scene_dir / path, source, cache) for index, path in scene.sfm_models.items()}
+    return _combined(scene, refits, source)
 
 
 def with_refit_poses(scene: Scene, refit: SceneRefit) -> Scene:
