@@ -83,3 +83,31 @@ def test_registration_check_names_trajectories_under_the_share(scene: Scene) -> 
     assert any(p.startswith("scene: ") for p in check.problems()) == (check.scene_rate < 0.95)
     relaxed = run_stats_stage(scene, min_trajectory_registration=0.0, min_scene_registration=0.0).stats
     assert relaxed is not None and relaxed.registration_health is not None and relaxed.registration_health.ok
+
+
+def test_info_names_the_models_each_trajectory_is_placed_in(tmp_path: Path, scene: Scene) -> None:
+    from typer.testing import CliRunner
+
+    from pivot_testbed.cli.main import app
+    from pivot_testbed.scene.io import save_scene
+
+    split = scene.model_copy(deep=True)
+    split.sfm_model = "sfm/models/0"
+    split.sfm_models = {0: "sfm/models/0", 3: "sfm/models/3"}
+    for trajectory in split.trajectories:
+        for frame in trajectory.frames:
+            if frame.registered:
+                frame.sfm_model = 3 if trajectory.name == "orbit_outward_low" else 0
+    save_scene(Scene.model_validate(split.model_dump()), tmp_path)
+    result = CliRunner().invoke(app, ["info", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    registered = len(split.trajectory("orbit_outward_low").registered_frames())
+    assert f"sfm/models/3: {registered} frames of orbit_outward_low" in " ".join(result.output.split())
+    summary = json.loads(CliRunner().invoke(app, ["info", str(tmp_path), "--json"]).stdout)
+    by_name = {t["name"]: t for t in summary["trajectories"]}
+    assert by_name["orbit_outward_low"]["sfm_models"] == [3] and summary["sfm_models"] == {
+        "0": "sfm/models/0",
+        "3": "sfm/models/3",
+    }
+    medians = by_name["orbit_outward_low"]["error_medians"]
+    assert medians["frames"] == registered and medians["tilt_deg"] is not None and medians["tilt_deg"] > 0

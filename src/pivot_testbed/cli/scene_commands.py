@@ -77,6 +77,14 @@ def info(
         scene_table.add_row(*(_cell(key, stats.get(key)) for key in columns))
         console.print(scene_table)
     _print_error_medians(summary)
+    if len(scene.sfm_models) > 1:
+        frames_in = {index: sum(1 for f in scene.frames() if f.sfm_model == index) for index in scene.sfm_models}
+        placed = "; ".join(
+            f"{path}: {frames_in[index]} frames of "
+            + ", ".join(t["name"] for t in summary["trajectories"] if index in t["sfm_models"])
+            for index, path in scene.sfm_models.items()
+        )
+        console.print(f"SfM models kept, each placed by its own priors: {placed}", highlight=False)
     health = (stats or {}).get("registration_health")
     if health is not None:
         below = [f"{name} {rate:.0%}" for name, rate in health["trajectories_below"].items()]
