@@ -46,6 +46,10 @@ class ProcessConfig:
     drop_outliers: bool = False
     """Leave the frames whose measured positions are gross outliers (`process.outliers`) without a measured
     pose, so that they neither constrain SfM as priors nor the geo-registration; False keeps them (warned)."""
+    min_trajectory_registration: float = 0.8
+    """A trajectory with a smaller share of its frames registered is a warning (an error with `--strict`)."""
+    min_scene_registration: float = 0.9
+    """A scene with a smaller share of its frames registered is a warning (an error with `--strict`)."""
     frame_sanity_sigmas: float = 5.0
     """SfM is rejected when the median measured-to-optimized distance exceeds this many GPS sigmas."""
     utc_offset_hours: float = 0.0
@@ -60,6 +64,9 @@ class ProcessConfig:
             raise ValueError(f"max_image_size must be >= 1, got {self.max_image_size!r}")
         if self.max_num_features < 1:
             raise ValueError(f"max_num_features must be >= 1, got {self.max_num_features!r}")
+        for name in ("min_trajectory_registration", "min_scene_registration"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must be a share in [0, 1], got {getattr(self, name)!r}")
 
     def as_dict(self) -> dict[str, Any]:
         out = asdict(self)
@@ -72,4 +79,7 @@ class ProcessConfig:
             del out["takeoff_height_m"]
         if not self.drop_outliers:  # likewise
             del out["drop_outliers"]
+        for name, default in (("min_trajectory_registration", 0.8), ("min_scene_registration", 0.9)):
+            if out[name] == default:  # the same: the defaults of the registration check leave the fingerprint
+                del out[name]
         return out

@@ -70,8 +70,9 @@ GENERIC_LIMITS = DeviceLimits(30.0, 15.0, 20_000.0, 1_000.0)
 """Limits of an unknown device: above every consumer drone's."""
 
 
-def device_limits(capture_device: str) -> DeviceLimits:
-    return DEVICE_LIMITS.get(capture_device, GENERIC_LIMITS)
+def device_limits(capture_device: str | None) -> DeviceLimits:
+    """The device's limits; one not in `DEVICE_LIMITS` (`dji` alone, another aircraft, none) gets the generic ones."""
+    return GENERIC_LIMITS if capture_device is None else DEVICE_LIMITS.get(capture_device, GENERIC_LIMITS)
 
 
 @dataclass(frozen=True)
@@ -262,7 +263,7 @@ def trajectory_outliers(
     frames: Sequence[str],
     readings: Sequence[RawReadings],
     times: Sequence[datetime | None],
-    capture_device: str,
+    capture_device: str | None,
     default_horizontal_accuracy_m: float,
     default_vertical_accuracy_m: float,
     takeoff_height_m: float | None = None,

@@ -1,4 +1,4 @@
-"""Incremental mapping with position priors; every model is kept, the largest is used."""
+"""Incremental mapping with position priors; every model of at least `MIN_MODEL_FRAMES` images is kept."""
 
 from __future__ import annotations
 
@@ -14,6 +14,11 @@ import pycolmap
 from pivot_testbed.scene.enums import CameraModel
 from pivot_testbed.scene.model import Intrinsics
 from pivot_testbed.sfm.colmap_log import quiet_colmap
+
+MIN_MODEL_FRAMES = 10
+"""Fewest registered images of a model that is kept (COLMAP's `min_model_size`, whose default this is, set
+explicitly): the mapper drops smaller models itself, and ten frames are enough to place a model by its own
+position priors (three non-collinear ones would do)."""
 
 
 class RefineIntrinsics(StrEnum):
@@ -79,8 +84,9 @@ class MappingOptions:
     local_ba_images: int = 6
     """Images in each local bundle adjustment [`mapper.ba_local_num_images`]."""
     multiple_models: bool = True
-    """Start further models when the first leaves images unregistered [`multiple_models`]; the largest
-    model is used. Off, a first model that stops early (a weak initial pair) is all there is."""
+    """Start further models when the first leaves images unregistered [`multiple_models`]; every model of
+    at least `MIN_MODEL_FRAMES` images is kept, each placed by its own priors. Off, a first model that stops
+    early (a weak initial pair) is all there is."""
     extract_colors: bool = True
     """Colour the sparse points from the images [`extract_colors`]."""
     num_threads: int = 1
@@ -118,6 +124,7 @@ class MappingOptions:
         """COLMAP's options for these settings (with priors: the pose-prior mapper's); `constant_camera_ids` are
         held constant (from `constant_cameras`)."""
         options = pycolmap.IncrementalPipelineOptions()
+        options.min_model_size = MIN_MODEL_FRAMES
         options.use_prior_position = use_priors
         options.use_robust_loss_on_prior_position = use_priors
         options.random_seed = seed
@@ -153,6 +160,13 @@ class MappingResult:
     @property
     def best_dir(self) -> Path:
         return self.models_dir / str(self.best_index)
+
+    def model_dir(self, index: int) -> Path:
+        return self.models_dir / str(index)
+
+    def by_size(self) -> list[int]:
+        """Model indices, most registered images first (ties: lower index first)."""
+        return sorted(self.registered_per_model, key=lambda index: (-self.registered_per_model[index], index))
 
 
 def map_incremental(
