@@ -42,6 +42,12 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w", encoding: str | N
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(tmp_name, target)
+    except OSError as error:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp_name)
+        if error.filename is None:  # a write to the open file (disk full): name the document
+            raise OSError(error.errno, error.strerror, str(target)) from error
+        raise
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp_name)
@@ -89,7 +95,12 @@ def staged_folder(out: Path, overwrite: bool) -> Iterator[Path]:
 
 
 def link_or_copy(source: str | os.PathLike[str], target: str | os.PathLike[str]) -> bool:
-    """Hard-link `source` at `target`, else copy it (another file system, links not allowed); True if linked."""
+    """Hard-link `source` at `target`, else copy it (another file system, links not allowed); True if linked.
+
+    `source` is resolved first and must be a regular file: a symlink is never linked itself (`os.link` would
+    link the symlink, whose target the reader then follows), and a FIFO or device is refused.
+    """
+    source = regular_file(Path(source), str(source))
     Path(target).parent.mkdir(parents=True, exist_ok=True)
     try:
         os.link(source, target)
@@ -97,3 +108,53 @@ def link_or_copy(source: str | os.PathLike[str], target: str | os.PathLike[str])
     except OSError:
         shutil.copy2(source, target)
         return False
+
+
+def resolve_inside(base: str | os.PathLike[str], relative: str, where: str) -> Path:
+    """`base / relative` with every symlink resolved; ValueError naming `where` unless it stays inside `base`.
+
+    The check is on the resolved path, not the text: `images/a.jpg` that is a symlink to a file outside
+    `base` is refused like `../a.jpg`. `where` names the document and field the path came from (e.g.
+    `scene.json: $.trajectories[0].frames[3].image`).
+    """
+    root = Path(base).resolve()
+    target = (root / relative).resolve()
+    if target != root and root not in target.parents:
+        raise ValueError(f"{where}: {relative!r} resolves to {target}, outside the folder {root}")
+    return target
+
+
+def regular_file(path: Path, where: str, what: str = "file") -> Path:
+    """`path` resolved, if it is a regular file (not a folder, device or FIFO); else an error naming `where`."""
+    resolved = path.resolve()
+    if not resolved.exists():
+        raise FileNotFoundError(f"{where}: {what} not found")
+    if not resolved.is_file():
+        raise ValueError(f"{where}: not a regular file")
+    return resolved
+
+
+def check_output_folder(out: Path, inputs: dict[str, Path], own_files: tuple[str, ...], command: str) -> None:
+    """Refuse an output folder that would mix with an input or with unrelated files, before anything is written.
+
+    `inputs` names each input (e.g. `{"capture folder": raw}`): the output may not be one of them, lie inside
+    one, or hold one (either way round, after resolving symlinks). An existing non-empty output folder must be
+    an earlier output of the same `command`, recognised by one of `own_files` in it (a marker or document the
+    command writes). Raises ValueError / FileExistsError / NotADirectoryError naming the folder.
+    """
+    if (out.exists() or out.is_symlink()) and not out.is_dir():
+        raise NotADirectoryError(f"{out}: exists and is not a folder")
+    target = out.resolve()
+    for label, path in inputs.items():
+        source = path.resolve()
+        if target == source:
+            raise ValueError(f"{out}: the output folder is the {label} {path}; choose another folder")
+        if source in target.parents:
+            raise ValueError(f"{out}: the output folder is inside the {label} {path}; choose a folder outside it")
+        if target in source.parents:
+            raise ValueError(f"{out}: the output folder holds the {label} {path}; choose a folder outside it")
+    if out.is_dir() and any(out.iterdir()) and not any((out / name).exists() for name in own_files):
+        raise FileExistsError(
+            f"{out}: folder is not empty and is not an earlier `{command}` output (it has no "
+            f"{' or '.join(own_files)}); choose a new or empty folder"
+        )

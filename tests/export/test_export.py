@@ -148,15 +148,23 @@ def test_existing_output_needs_overwrite(tmp_path: Path, scene_dir: Path) -> Non
     (out / "old.txt").write_text("previous")
     with pytest.raises(FileExistsError, match=r"output folder exists.*--overwrite"):
         _export(scene_dir, out)
+    # --overwrite replaces an earlier export only, never a folder of other files (issue 21).
+    with pytest.raises(FileExistsError, match=r"not an earlier `pivot export` output \(it has no manifest.json\)"):
+        _export(scene_dir, out, overwrite=True)
+    assert sorted(p.name for p in out.iterdir()) == ["old.txt"]
+    (out / "old.txt").unlink()
+    out.rmdir()
+    _export(scene_dir, out)
+    (out / "old.txt").write_text("previous")
     _export(scene_dir, out, overwrite=True)
     assert not (out / "old.txt").exists() and (out / "manifest.json").is_file()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # nothing left beside it
     (tmp_path / "file").write_text("x")
     with pytest.raises(NotADirectoryError, match="not a folder"):
         _export(scene_dir, tmp_path / "file", overwrite=True)
-    with pytest.raises(ValueError, match="would replace the scene folder"):
+    with pytest.raises(ValueError, match="output folder is the scene folder"):
         _export(scene_dir, scene_dir, overwrite=True)
-    with pytest.raises(ValueError, match="would replace the scene folder"):
+    with pytest.raises(ValueError, match="output folder holds the scene folder"):
         _export(scene_dir, scene_dir.parent, overwrite=True)
 
 

@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 from pydantic import ValidationError
 
-from pivot_testbed import __version__
+from pivot_testbed import __version__, jsonio
 from pivot_testbed.bench.evaluate import FrameScore, score_renders
 from pivot_testbed.bench.methods.protocol import Method, read_eval_cameras
 from pivot_testbed.bench.methods.registry import method_by_name
@@ -94,7 +94,8 @@ def is_finished(folder: Path, expected: str) -> bool:
     marker = folder / DONE_FILE
     if not marker.is_file() or not (folder / RESULTS_FILE).is_file():
         return False
-    return bool(json.loads(marker.read_text()).get("fingerprint") == expected)
+    document = jsonio.read_json(marker)
+    return isinstance(document, dict) and document.get("fingerprint") == expected
 
 
 def export_options(plan: RunPlan, method: Method) -> ExportOptions:
@@ -251,8 +252,10 @@ def run_one(plan: RunPlan, run_root: Path, normalization: Normalization, metric_
         "eval_alignment": export.manifest["eval_alignment"],
         "timings": timings | {"total_s": time.perf_counter() - start},
     }
-    atomic_write_text(folder / MANIFEST_FILE, json.dumps(manifest, indent=1, default=str) + "\n")
-    atomic_write_text(folder / DONE_FILE, json.dumps({"fingerprint": expected}) + "\n")
+    atomic_write_text(
+        folder / MANIFEST_FILE, jsonio.dumps(manifest, str(folder / MANIFEST_FILE), indent=1, default=str) + "\n"
+    )
+    atomic_write_text(folder / DONE_FILE, jsonio.dumps({"fingerprint": expected}, str(folder / DONE_FILE)) + "\n")
     return RunOutcome(plan, folder, skipped=False, seconds=time.perf_counter() - start)
 
 
@@ -264,7 +267,9 @@ def claim_run_root(run_root: Path, spec: Spec) -> None:
     document = spec.model_dump(mode="json")
     marker = run_root / SPEC_FILE
     if marker.is_file():
-        existing = json.loads(marker.read_text())
+        existing = jsonio.read_json(marker)
+        if not isinstance(existing, dict):
+            raise ValueError(f"{marker}: expected a JSON object (the spec of the run folder)")
         try:
             same = Spec.model_validate(existing).identity() == spec.identity()
         except ValidationError:  # a folder of another schema
@@ -276,7 +281,7 @@ def claim_run_root(run_root: Path, spec: Spec) -> None:
             )
         return
     run_root.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(marker, json.dumps(document, indent=1) + "\n")
+    atomic_write_text(marker, jsonio.dumps(document, str(marker), indent=1) + "\n")
 
 
 def benchmark_normalizations(plans: Sequence[RunPlan]) -> dict[tuple[str, str], Normalization]:

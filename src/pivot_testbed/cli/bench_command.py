@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
@@ -11,6 +10,7 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
+from pivot_testbed import jsonio
 from pivot_testbed.cli.errors import user_errors
 from pivot_testbed.progress import show_progress
 
@@ -163,7 +163,7 @@ def score(
         write_table(output, table)
     means = table.groupby("role")[["psnr", "ssim", "lpips"]].mean()
     console.print(means.to_string(float_format=lambda v: f"{v:.4f}"))
-    console.print(json.dumps({"metrics": metrics.as_dict()}))
+    console.print(jsonio.dumps({"metrics": metrics.as_dict()}, "the metric settings"))
 
 
 @bench_app.command("collect")

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import json
 from typing import Annotated, Any
 
 import typer
 from rich.table import Table
 
+from pivot_testbed import jsonio
 from pivot_testbed.cli.scene_commands import JsonOpt, SceneArg, console
 from pivot_testbed.distance import SceneDistances, Variant, scene_distances
 from pivot_testbed.scene.enums import PoseSource
@@ -42,7 +42,7 @@ def distance(
     result = scene_distances(load_scene(scene_path), source=source, k=k, scale_t_m=scale_t, scale_r_deg=scale_r)
     variants = variant or list(Variant)
     if as_json:
-        typer.echo(json.dumps(_distance_document(result, variants), indent=2))
+        typer.echo(jsonio.dumps(_distance_document(result, variants), f"distance --json of {scene_path}", indent=2))
         return
     p = result.params
     for v in variants:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated
 
@@ -10,6 +9,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from pivot_testbed import jsonio
 from pivot_testbed.scene.io import load_scene, scene_json_schema
 from pivot_testbed.scene.summary import scene_summary
 
@@ -21,7 +21,7 @@ JsonOpt = Annotated[bool, typer.Option("--json", help="Print JSON for machines i
 
 def schema() -> None:
     """Print the JSON Schema of scene.json (also published as schemas/scene.schema.json)."""
-    typer.echo(json.dumps(scene_json_schema(), indent=2))
+    typer.echo(jsonio.dumps(scene_json_schema(), "the schema", indent=2))
 
 
 def info(
@@ -40,7 +40,7 @@ def info(
 
         summary["accuracy"] = accuracy(scene, read_ground_truth(ground_truth))
     if as_json:
-        typer.echo(json.dumps(summary, indent=2))
+        typer.echo(jsonio.dumps(summary, f"info --json of {scene_path}", indent=2))
         return
     table = Table(title=f"scene {summary['name']!r}: {summary['frames']} frames", title_justify="left")
     for column in ("trajectory", "motion", "direction", "frames", "registered", "rate", "poses", "intrinsics"):

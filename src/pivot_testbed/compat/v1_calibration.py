@@ -30,13 +30,13 @@ the distortion, then `RMS`) and writes atomically.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from pivot_testbed import jsonio
 from pivot_testbed.fsutil import atomic_write_text
 from pivot_testbed.scene.enums import CameraModel, CaptureMode, IntrinsicsSource, LensType
 from pivot_testbed.scene.model import Intrinsics
@@ -86,9 +86,9 @@ def read_v1_calibration(path: str | os.PathLike[str]) -> Intrinsics:
     """
     source = Path(path)
     try:
-        data = json.loads(source.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as error:
-        raise V1CalibrationError(f"{source}: not valid JSON ({error})") from error
+        data = jsonio.read_json(source)
+    except jsonio.JsonFileError as error:
+        raise V1CalibrationError(str(error)) from error
     if not isinstance(data, dict):
         raise V1CalibrationError(f"{source}: expected a JSON object, got {type(data).__name__}")
     if "camera_type" not in data:
@@ -187,7 +187,7 @@ def v1_calibration_document(intrinsics: Intrinsics) -> dict[str, Any]:
 def write_v1_calibration(path: str | os.PathLike[str], intrinsics: Intrinsics) -> None:
     """Write `intrinsics` as a v1 calibration file, atomically (the inverse of `read_v1_calibration`)."""
     document = v1_calibration_document(intrinsics)
-    atomic_write_text(path, json.dumps(document, indent=4) + "\n")
+    atomic_write_text(path, jsonio.dumps(document, str(path), indent=4) + "\n")
 
 
 def v1_calibration_name(capture_mode: CaptureMode | str, aspect_ratio: str, lens_type: LensType | str) -> str:

@@ -7,12 +7,12 @@ The file maps each trajectory name to its metadata: `mandatory_level`, `motion_t
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 from pydantic import ValidationError
 
+from pivot_testbed import jsonio
 from pivot_testbed.fsutil import atomic_write_text
 from pivot_testbed.scene.io import format_validation_error
 from pivot_testbed.scene.model import TrajectoryMetadata
@@ -37,11 +37,9 @@ def metadata_from_v1(name: str, entry: Any, path: Path) -> TrajectoryMetadata:
 def read_v1_metadata(path: Path) -> dict[str, TrajectoryMetadata]:
     """The catalogue in file order."""
     try:
-        document = json.loads(path.read_text(encoding="utf-8"))
+        document = jsonio.read_json(path)
     except FileNotFoundError:
         raise FileNotFoundError(f"{path}: missing (a raw capture folder needs a {METADATA_FILE})") from None
-    except json.JSONDecodeError as error:
-        raise ValueError(f"{path}: not valid JSON: {error.msg} at line {error.lineno} column {error.colno}") from None
     if not isinstance(document, dict) or not document:
         raise ValueError(f"{path}: expected an object mapping trajectory names to their metadata")
     return {name: metadata_from_v1(name, entry, path) for name, entry in document.items()}
@@ -55,4 +53,6 @@ def v1_entry(metadata: TrajectoryMetadata) -> dict[str, Any]:
 
 def write_v1_metadata(path: Path, catalogue: dict[str, TrajectoryMetadata]) -> None:
     """Write the catalogue atomically, in the v1 layout (with `capture_device`)."""
-    atomic_write_text(path, json.dumps({name: v1_entry(m) for name, m in catalogue.items()}, indent=4) + "\n")
+    atomic_write_text(
+        path, jsonio.dumps({name: v1_entry(m) for name, m in catalogue.items()}, str(path), indent=4) + "\n"
+    )

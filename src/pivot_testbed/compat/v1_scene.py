@@ -37,7 +37,6 @@ the field, what was expected and what was found; a missing folder or `scene_data
 
 from __future__ import annotations
 
-import json
 import math
 import re
 from dataclasses import dataclass, field
@@ -47,6 +46,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from pivot_testbed import jsonio
 from pivot_testbed.compat.v1_metadata import metadata_from_v1
 from pivot_testbed.scene.model import TrajectoryMetadata, check_rotation
 
@@ -354,15 +354,17 @@ def read_v1_scene(folder: str | Path) -> V1Scene:
         raise FileNotFoundError(f"{root}: not a folder (expected a PIVOT v1 processed scene folder)")
     file = root / SCENE_DATA_FILE
     try:
-        text = file.read_text(encoding="utf-8")
+        text = file.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise V1SceneError(f"{file}: not UTF-8 text (byte {error.start}: {error.reason})") from None
     except FileNotFoundError:
         raise FileNotFoundError(
             f"{file}: not found (a PIVOT v1 processed scene folder holds {SCENE_DATA_FILE})"
         ) from None
     try:
-        document = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise V1SceneError(f"{file}: not valid JSON: {error.msg} at line {error.lineno} column {error.colno}") from None
+        document = jsonio.loads(text, str(file))
+    except jsonio.JsonFileError as error:
+        raise V1SceneError(str(error)) from None
     if not isinstance(document, dict):
         raise V1SceneError(f"{file}: expected a JSON object with a 'trajectories' field")
     entries = document.get("trajectories")

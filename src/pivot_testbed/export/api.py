@@ -11,12 +11,12 @@ write into a staging folder (`staging`) the images, the format's files (`transfo
 from __future__ import annotations
 
 import hashlib
-import json
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from pivot_testbed import jsonio
 from pivot_testbed.export.colmap import write_colmap_model
 from pivot_testbed.export.condition import ExportFormat, ExportOptions
 from pivot_testbed.export.eval_cameras import eval_cameras_document
@@ -38,9 +38,9 @@ from pivot_testbed.export.nerfstudio import CameraModelPlan, plan_camera_models,
 from pivot_testbed.export.normalization import Normalization, compute_normalization
 from pivot_testbed.export.split import FrameSplit, SplitPlan, plan_split
 from pivot_testbed.export.undistort import Undistortion, undistort_image, undistortion_for
-from pivot_testbed.fsutil import check_target, staged_folder
+from pivot_testbed.fsutil import check_output_folder, check_target, staged_folder
 from pivot_testbed.scene.enums import CameraModel
-from pivot_testbed.scene.io import load_scene, scene_file
+from pivot_testbed.scene.io import load_scene, scene_file, scene_file_path, scene_paths
 from pivot_testbed.scene.model import Intrinsics, Scene
 from pivot_testbed.scene.points import PointCloud, read_points_ply, write_points_ply
 from pivot_testbed.sfm.refit import SceneRefit, refit_scene_poses, with_refit_poses
@@ -61,19 +61,13 @@ class ExportResult:
     manifest: dict[str, Any]
 
 
-def _check_not_scene(out: Path, scene_dir: Path) -> None:
-    target, scene = out.resolve(), scene_dir.resolve()
-    if target == scene or target in scene.parents:
-        raise ValueError(f"{out}: the output folder would replace the scene folder {scene_dir} (or a folder above it)")
-
-
 def undistortion_key(trajectory: str, intrinsics: Intrinsics) -> str:
     """Undistortions are per trajectory and intrinsics source (evaluation cameras may use other intrinsics)."""
     return f"{trajectory}/{intrinsics.source.value}"
 
 
 def _exported_frames(
-    plan: SplitPlan, normalization: Normalization, undistort: bool, scene_dir: Path
+    plan: SplitPlan, normalization: Normalization, undistort: bool, images: dict[str, Path]
 ) -> tuple[list[ExportedFrame], dict[str, Undistortion]]:
     """The exported frames (with poses in the export's world) and the undistortion of each affected trajectory.
 
@@ -87,7 +81,7 @@ def _exported_frames(
         assert pose is not None  # exported frames always have a pose
         name = frame.trajectory_name
         intrinsics = plan.intrinsics_of(planned)
-        width, height = image_size(scene_dir / frame.image)
+        width, height = image_size(images[frame.id])
         if (width, height) != (intrinsics.width, intrinsics.height):
             raise ValueError(
                 f"frame {frame.id}: image {frame.image} is {width}x{height} but its "
@@ -122,13 +116,17 @@ def _write_images(
     staging: Path,
     frames: list[ExportedFrame],
     undistortions: dict[str, Undistortion],
-    scene_dir: Path,
+    images: dict[str, Path],
     downscales: tuple[int, ...],
 ) -> dict[str, int]:
-    """Link (else copy) the captured images, write the undistorted copies and every downscale."""
+    """Link (else copy) the captured images, write the undistorted copies and every downscale.
+
+    `images` holds each frame's captured image resolved inside the scene folder (`scene_paths`), so what is
+    linked is the file itself, never a symlink.
+    """
     placements: Counter[str] = Counter()
     for frame in frames:
-        source = scene_dir / frame.source_image
+        source = images[frame.id]
         written = []
         if frame.captured_image is not None:
             placements[link_or_copy(source, staging / frame.captured_image).value] += 1
@@ -140,21 +138,22 @@ def _write_images(
             written.append(frame.image)
         for image in written:
             for factor in downscales:
-                write_downscaled(staging / image, staging / downscaled_path(image, factor), factor)
+                write_downscaled(staging / image, staging / downscaled_path(image, factor), factor, source)
     return {p.value: placements[p.value] for p in Placement}
 
 
 def _points(
     scene: Scene, scene_dir: Path, normalization: Normalization, refit: SceneRefit | None
 ) -> ExportPoints | None:
-    if scene.points is None:
+    points_file = scene_file_path(scene, scene_dir, "points")
+    if points_file is None:
         return None
-    cloud = read_points_ply(scene_dir / scene.points) if refit is None else refit.points
+    cloud = read_points_ply(points_file) if refit is None else refit.points
     return ExportPoints(normalization.points_to_export(cloud.positions_m), cloud.colors_rgb)
 
 
 def _dump(path: Path, document: dict[str, Any]) -> None:
-    path.write_text(json.dumps(document, indent=1) + "\n", encoding="utf-8")
+    path.write_text(jsonio.dumps(document, f"{path.name} of the export", indent=1) + "\n", encoding="utf-8")
 
 
 def export_scene(
@@ -175,8 +174,8 @@ def export_scene(
     file = scene_file(scene_path)
     scene = load_scene(file)
     scene_dir = file.parent
-    _check_not_scene(out, scene_dir)
     check_target(out, overwrite)
+    check_output_folder(out, {"scene folder": scene_dir}, (MANIFEST,), "pivot export")
     refit = None
     if options.condition.refits_poses:
         refit = refit_scene_poses(scene, scene_dir, options.condition.intrinsics)
@@ -188,11 +187,12 @@ def export_scene(
     nerfstudio = options.format is ExportFormat.NERFSTUDIO
     camera_models = plan_camera_models(plan, options.mixed_models) if nerfstudio else None
     undistort = camera_models is not None and camera_models.undistort
-    frames, undistortions = _exported_frames(plan, normalization, undistort, scene_dir)
+    images = scene_paths(scene, scene_dir, (p.frame for p in plan.exported))
+    frames, undistortions = _exported_frames(plan, normalization, undistort, images)
     points = _points(scene, scene_dir, normalization, refit)
     header = {"scene": scene.name, "condition": options.condition.as_dict()}
     with staged_folder(out, overwrite) as staging:
-        images = _write_images(staging, frames, undistortions, scene_dir, options.downscales)
+        placements = _write_images(staging, frames, undistortions, images, options.downscales)
         files = {"images": IMAGES, "eval_cameras": EVAL_CAMERAS, "manifest": MANIFEST}
         points_record: dict[str, Any] | None = None
         if nerfstudio:
@@ -223,7 +223,7 @@ def export_scene(
             normalization=normalization,
             normalization_origin=origin,
             frames=frames,
-            images=images,
+            images=placements,
             points=points_record,
             camera_models=camera_models,
             files=files,

@@ -51,13 +51,23 @@ def save_image(image: Image.Image, target: Path) -> None:
         image.save(target)
 
 
-def write_downscaled(source: Path, target: Path, factor: int) -> tuple[int, int]:
-    """Write `source` reduced by the integer `factor` (see the module docstring); return the new size."""
-    with Image.open(source) as opened:
-        image = opened.convert("RGB") if opened.mode not in ("RGB", "RGBA", "L") else opened.copy()
+def write_downscaled(source: Path, target: Path, factor: int, captured: Path | None = None) -> tuple[int, int]:
+    """Write `source` reduced by the integer `factor` (see the module docstring); return the new size.
+
+    `captured` names the file in errors when `source` is a link or copy of it (the export's staging folder
+    is hidden and removed on failure, so its paths would mean nothing to the user).
+    """
+    name = captured or source
+    try:
+        with Image.open(source) as opened:
+            image = opened.convert("RGB") if opened.mode not in ("RGB", "RGBA", "L") else opened.copy()
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{name}: image not found") from None
+    except OSError as error:  # PIL's "cannot identify image file", "image file is truncated" ...
+        raise ValueError(f"{name}: not a readable image ({error})") from None
     width, height = image.width // factor, image.height // factor
     if width == 0 or height == 0:
-        raise ValueError(f"{source}: {image.width}x{image.height} is too small to downscale by {factor}")
+        raise ValueError(f"{name}: {image.width}x{image.height} is too small to downscale by {factor}")
     reduced = image.crop((0, 0, width * factor, height * factor)).reduce(factor)
     save_image(reduced, target)
     return width, height

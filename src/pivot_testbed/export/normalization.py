@@ -15,7 +15,6 @@ rotation is the identity, so the export keeps ENU axes (z up).
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -26,6 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pivot_testbed.geometry.frames import make_pose
+from pivot_testbed.jsonio import read_json
 from pivot_testbed.scene.conditions import PoseCondition, select_pose
 from pivot_testbed.scene.enums import PoseSource, UnregisteredPolicy
 from pivot_testbed.scene.model import Scene, check_rotation
@@ -188,12 +188,9 @@ def load_normalization(path: str | Path) -> Normalization:
     file = Path(path)
     if file.is_dir():
         file = file / "manifest.json"
-    try:
-        document = json.loads(file.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise FileNotFoundError(f"{file}: normalization file not found") from None
-    except json.JSONDecodeError as error:
-        raise ValueError(f"{file}: not valid JSON ({error.msg} at line {error.lineno})") from None
+    if not file.exists():
+        raise FileNotFoundError(f"{file}: normalization file not found")
+    document = read_json(file)
     record = document.get("normalization", document) if isinstance(document, dict) else None
     if not isinstance(record, dict):
         raise ValueError(f"{file}: no normalization record")

@@ -19,7 +19,7 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
-from pivot_testbed import __version__
+from pivot_testbed import __version__, jsonio
 from pivot_testbed.fsutil import atomic_write_text
 from pivot_testbed.process.config import ProcessConfig
 from pivot_testbed.process.frames_stage import Progress, run_frames_stage
@@ -90,8 +90,8 @@ class _State:
         self.fingerprint = fingerprint
         self.completed: list[str] = []
         if self.file.is_file():
-            document = json.loads(self.file.read_text())
-            if document.get("fingerprint") == fingerprint:
+            document = jsonio.read_json(self.file)
+            if isinstance(document, dict) and document.get("fingerprint") == fingerprint:
                 self.completed = list(document.get("completed", []))
 
     def snapshot(self, stage: Stage) -> Path:
@@ -101,7 +101,9 @@ class _State:
         atomic_write_text(self.snapshot(stage), dump_scene(scene))
         self.completed = [s for s in self.completed if STAGES.index(Stage(s)) < STAGES.index(stage)]
         self.completed.append(stage.value)
-        atomic_write_text(self.file, json.dumps({"fingerprint": self.fingerprint, "completed": self.completed}))
+        atomic_write_text(
+            self.file, jsonio.dumps({"fingerprint": self.fingerprint, "completed": self.completed}, str(self.file))
+        )
 
     def resume_point(self, from_stage: Stage | None) -> tuple[int, Scene | None]:
         """Index of the first stage to run, and the scene the stage before it left."""
@@ -147,7 +149,7 @@ def default_scene_name(raw_dir: Path, scene_dir: Path) -> str:
     truth = raw_dir / GROUND_TRUTH_FILE
     if truth.is_file():
         try:
-            generator = json.loads(truth.read_text(encoding="utf-8"))["generator"]
+            generator = jsonio.read_json(truth)["generator"]
             return f"synth-{generator['preset']}-seed{int(generator['seed'])}"
         except (ValueError, KeyError, TypeError):
             log.warning("%s: no generator preset and seed; the scene is named after its folder", truth)
@@ -156,8 +158,8 @@ def default_scene_name(raw_dir: Path, scene_dir: Path) -> str:
 
 def check_scene_name(name: str) -> str:
     """A scene name is one path component: benchmark runs are filed under it (`BM1/<scene>/...`)."""
-    if not name.strip() or name in {".", ".."} or any(c in name for c in "/\\"):
-        raise ValueError(f"scene name {name!r}: expected a non-empty name without / or \\ (it names folders)")
+    if not name.strip() or set(name) == {"."} or any(c in name for c in "/\\"):
+        raise ValueError(f"scene name {name!r}: expected a name without / or \\, not only dots (it names folders)")
     return name
 
 

@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import ValidationError
 
-from pivot_testbed.fsutil import atomic_write_text
-from pivot_testbed.scene.model import SCHEMA_VERSION, Scene
+from pivot_testbed.fsutil import atomic_write_text, regular_file, resolve_inside
+from pivot_testbed.jsonio import non_finite_path
+from pivot_testbed.scene.model import SCHEMA_VERSION, Frame, Scene
 
 SCENE_FILE = "scene.json"
 
@@ -82,27 +84,75 @@ def load_scene(path: str | Path) -> Scene:
     """Read and validate a scene from a scene folder or a `scene.json` file."""
     file = scene_file(path)
     try:
-        text = file.read_text(encoding="utf-8")
+        data = file.read_bytes()
     except FileNotFoundError:
         raise SceneFileError(file, ["file not found (expected a processed scene folder or scene.json)"]) from None
+    except IsADirectoryError:
+        raise SceneFileError(file, ["is a folder (expected a processed scene folder or scene.json)"]) from None
     try:
-        document = json.loads(text)
+        document = json.loads(data.decode("utf-8"))
     except json.JSONDecodeError as error:
         raise SceneFileError(
             file, [f"not valid JSON: {error.msg} at line {error.lineno} column {error.colno}"]
         ) from None
+    except UnicodeDecodeError as error:
+        raise SceneFileError(file, [f"not UTF-8 text (byte {error.start}: {error.reason})"]) from None
+    except RecursionError:
+        raise SceneFileError(file, ["JSON nested too deeply to read"]) from None
     return parse_scene(document, file)
 
 
-def dump_scene(scene: Scene) -> str:
+def _image_json_paths(scene: Scene) -> Iterator[tuple[Frame, str]]:
+    for t, trajectory in enumerate(scene.trajectories):
+        for f, frame in enumerate(trajectory.frames):
+            yield frame, f"$.trajectories[{t}].frames[{f}].image (frame {frame.id!r})"
+
+
+def scene_paths(scene: Scene, scene_dir: Path, frames: Iterable[Frame] | None = None) -> dict[str, Path]:
+    """Every frame's image (of `frames`, default all), resolved, by frame id; each must be a file in `scene_dir`.
+
+    The scene's paths are checked as text by the model (relative, no `..`); here they are resolved with
+    their symlinks, so an image that links to a file outside the scene folder is refused like `../x.jpg`.
+    Raises ValueError (FileNotFoundError for a missing image) naming `scene.json` and the JSON path.
+    """
+    wanted = None if frames is None else {frame.id for frame in frames}
+    file = scene_dir / SCENE_FILE
+    out = {}
+    for frame, where in _image_json_paths(scene):
+        if wanted is None or frame.id in wanted:
+            label = f"{file}: {where}"
+            out[frame.id] = regular_file(resolve_inside(scene_dir, frame.image, label), f"{label}: {frame.image!r}", "image")
+    return out
+
+
+def scene_file_path(scene: Scene, scene_dir: Path, field: Literal["points", "sfm_model"]) -> Path | None:
+    """The scene's `points` file or `sfm_model` folder resolved inside `scene_dir` (None where not recorded)."""
+    value = getattr(scene, field)
+    if value is None:
+        return None
+    return resolve_inside(scene_dir, value, f"{scene_dir / SCENE_FILE}: $.{field}")
+
+
+def dump_scene(scene: Scene, what: str = "scene") -> str:
+    """The scene as `scene.json` text; a ValueError naming `what` and the JSON path of any NaN or infinity.
+
+    (Pydantic would write a non-finite number as `null`, which no reader of the document would take.)
+    """
+    where = non_finite_path(scene.model_dump())
+    if where is not None:
+        raise ValueError(f"{what}: not written: {where} is not a finite number (JSON has no NaN or infinity)")
     return scene.model_dump_json(indent=1, exclude_none=True) + "\n"
 
 
 def save_scene(scene: Scene, folder: str | Path) -> Path:
-    """Write `folder/scene.json` atomically (re-validating first, so no invalid document is written)."""
+    """Write `folder/scene.json` atomically (re-validating first, so no invalid document is written).
+
+    A NaN or infinite number anywhere (statistics included: pydantic would write it as `null`) is refused
+    with its JSON path.
+    """
     Scene.model_validate(scene.model_dump())
     file = Path(folder) / SCENE_FILE
-    atomic_write_text(file, dump_scene(scene))
+    atomic_write_text(file, dump_scene(scene, str(file)))
     return file
 
 

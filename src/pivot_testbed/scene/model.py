@@ -40,6 +40,13 @@ SCHEMA_VERSION: Literal[1] = 1
 DEFAULT_CAPTURE_DEVICE = "dji_drone_mini_4_pro"
 ROTATION_TOLERANCE = 1e-5
 """Largest accepted |R^T R - I| entry and |det R - 1| of a stored rotation."""
+MAX_POSITION_M = 1e7
+"""Largest accepted distance of a camera centre from the world's origin (m). A scene's local ENU world is
+tangent at a point of the capture, so its cameras lie within a few km of the origin; 1e7 m (a quarter of the
+Earth's circumference) leaves room for any capture while refusing a corrupt number (1e308) before it turns
+into an infinity in a distance or a JSON document."""
+NAME_PATTERN = r"^[A-Za-z0-9_.-]*[A-Za-z0-9_-][A-Za-z0-9_.-]*$"
+"""A trajectory name: letters, digits, `_ . -`, not only dots (`.` and `..` would name folders above)."""
 
 Matrix4 = Annotated[list[list[float]], Field(min_length=4, max_length=4)]
 Matrix3 = Annotated[list[list[float]], Field(min_length=3, max_length=3)]
@@ -86,6 +93,8 @@ def _plainly_rigid(rows: list[list[float]]) -> bool:
         return False
     (a, b, c, x), (d, e, f, y), (g, h, i, z), last = rows
     if last != [0.0, 0.0, 0.0, 1.0] or not all(map(math.isfinite, (a, b, c, d, e, f, g, h, i, x, y, z))):
+        return False
+    if x * x + y * y + z * z > MAX_POSITION_M * MAX_POSITION_M:
         return False
     # The six distinct entries of R^T R - I (columns' norms minus one, and their dot products) and det R - 1.
     deviations = (
@@ -136,6 +145,12 @@ class Pose(_Model):
         if not np.allclose(matrix[3], [0.0, 0.0, 0.0, 1.0], atol=1e-9):
             raise ValueError(f"last row must be [0, 0, 0, 1], got {matrix[3].tolist()}")
         check_rotation(matrix[:3, :3])
+        distance_m = float(np.linalg.norm(matrix[:3, 3]))
+        if not distance_m <= MAX_POSITION_M:
+            raise ValueError(
+                f"camera centre {matrix[:3, 3].tolist()} is {distance_m:.3g} m from the world's origin "
+                f"(more than the bound of {MAX_POSITION_M:.0e} m)"
+            )
         return rows
 
     @field_validator("position_covariance_m2")
@@ -217,7 +232,7 @@ class PoseErrors(_Model):
     roll_deg: float
 
 
-_FRAME_ID = re.compile(r"^(?P<trajectory>[A-Za-z0-9_.-]+)/(?P<index>\d+)$")
+_FRAME_ID = re.compile(r"^(?P<trajectory>" + NAME_PATTERN[1:-1] + r")/(?P<index>\d+)$")
 
 
 class Frame(_Model):
@@ -420,7 +435,7 @@ class DistanceMatrix(_Model):
 
 
 class Trajectory(_Model):
-    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
+    name: str = Field(pattern=NAME_PATTERN)
     metadata: TrajectoryMetadata
     intrinsics: dict[IntrinsicsSource, Intrinsics] = Field(default_factory=dict)
     frames: list[Frame] = Field(default_factory=list)
@@ -447,7 +462,8 @@ class Scene(_Model):
     """A processed scene: trajectories in an ENU world about `origin`, with statistics and distances."""
 
     schema_version: Literal[1] = SCHEMA_VERSION
-    name: str
+    name: str = Field(pattern=r"^[^/\\]*[^/\\.][^/\\]*$")
+    """One path component (benchmark runs are filed under it): no `/` or `\\`, not only dots."""
     origin: GeodeticOrigin
     world_frame: Literal["ENU"] = "ENU"
     yaw_source: YawSource = YawSource.GIMBAL

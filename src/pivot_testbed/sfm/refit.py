@@ -33,11 +33,14 @@ import numpy as np
 import pycolmap
 from numpy.typing import NDArray
 
+from pivot_testbed import jsonio
 from pivot_testbed.fsutil import atomic_write_text
 from pivot_testbed.geometry.alignment import umeyama
 from pivot_testbed.geometry.frames import invert_pose
+from pivot_testbed.jsonio import read_json
 from pivot_testbed.metrics.weights import cache_dir
 from pivot_testbed.scene.enums import IntrinsicsSource, PoseSource
+from pivot_testbed.scene.io import scene_file_path
 from pivot_testbed.scene.model import Intrinsics, Pose, Scene
 from pivot_testbed.scene.points import PointCloud, read_points_ply, write_points_ply
 
@@ -284,20 +287,20 @@ def refit_scene_poses(scene: Scene, scene_dir: Path, source: IntrinsicsSource, c
     `cache`, default `$PIVOT_CACHE_DIR/pose-refit`)."""
     if source is IntrinsicsSource.OPTIMIZED:
         raise ValueError("pose refit: the optimized poses already belong with the optimized intrinsics")
-    if scene.sfm_model is None or not (scene_dir / scene.sfm_model).is_dir():
-        where = "none recorded" if scene.sfm_model is None else f"{scene_dir / scene.sfm_model} is missing"
+    model_dir = scene_file_path(scene, scene_dir, "sfm_model")
+    if model_dir is None or not model_dir.is_dir():
+        where = "none recorded" if model_dir is None else f"{scene_dir / str(scene.sfm_model)} is missing"
         raise ValueError(
             f"scene {scene.name!r}: optimized poses matched to the {source.value} intrinsics need its COLMAP model "
             f'({where}); use the reused optimized poses instead (pose_fit = "reused")'
         )
-    model_dir = scene_dir / scene.sfm_model
     intrinsics = _camera_intrinsics(scene, model_dir, source)
     key = _cache_key(model_dir, intrinsics)
     folder = (cache or cache_dir() / "pose-refit") / key
     id_of = {_image_name(f.image): f.id for f in scene.frames()}
     poses_file, points_file = folder / "poses.json", folder / "points3D.ply"
     if poses_file.is_file() and points_file.is_file():
-        document = json.loads(poses_file.read_text(encoding="utf-8"))
+        document = read_json(poses_file)
         poses = {frame_id: np.asarray(m, dtype=np.float64) for frame_id, m in document["world_from_cam"].items()}
         stats = RefitStats(**document["stats"])
         return SceneRefit(source, poses, read_points_ply(points_file), stats, key, cached=True)
@@ -310,7 +313,7 @@ def refit_scene_poses(scene: Scene, scene_dir: Path, source: IntrinsicsSource, c
         "world_from_cam": {frame_id: pose.tolist() for frame_id, pose in poses.items()},
         "stats": result.stats.as_dict(),
     }
-    atomic_write_text(poses_file, json.dumps(document) + "\n")
+    atomic_write_text(poses_file, jsonio.dumps(document, str(poses_file)) + "\n")
     return SceneRefit(source, poses, result.points, result.stats, key, cached=False)
 
 

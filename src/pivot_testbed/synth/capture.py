@@ -31,7 +31,6 @@ depend on their number.
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import shutil
 import tempfile
@@ -48,6 +47,7 @@ import av
 import numpy as np
 from numpy.typing import NDArray
 
+from pivot_testbed import jsonio
 from pivot_testbed.compat.v1_calibration import v1_calibration_name, write_v1_calibration
 from pivot_testbed.fsutil import atomic_write_text
 from pivot_testbed.geometry.rotations import wrap_deg
@@ -460,10 +460,12 @@ def _write_flight_log(out: Path, flight: FlightPlan, video: VideoFiles) -> None:
 
 def _write_documents(out: Path, plan: CapturePlan) -> None:
     metadata = {flight.trajectory.name: v1_metadata_entry(flight.trajectory.metadata) for flight in plan.flights}
-    atomic_write_text(out / METADATA_NAME, json.dumps(metadata, indent=4) + "\n")
+    atomic_write_text(out / METADATA_NAME, jsonio.dumps(metadata, METADATA_NAME, indent=4) + "\n")
     for key, group in plan.cameras.items():
         write_v1_calibration(out / key, group.calibrated)
-    atomic_write_text(out / GROUND_TRUTH_NAME, json.dumps(ground_truth_document(plan), indent=1) + "\n")
+    atomic_write_text(
+        out / GROUND_TRUTH_NAME, jsonio.dumps(ground_truth_document(plan), GROUND_TRUTH_NAME, indent=1) + "\n"
+    )
 
 
 def _write_files(plan: CapturePlan, out: Path, clock: _Stopwatch, progress: ProgressCallback | None) -> None:

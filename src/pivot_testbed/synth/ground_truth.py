@@ -48,7 +48,6 @@ A frame is found by its `file` (photos) or its `file` and `frame_index` (videos)
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -60,6 +59,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pivot_testbed import __version__
+from pivot_testbed.jsonio import read_json
 from pivot_testbed.scene.model import GeodeticOrigin, Intrinsics
 from pivot_testbed.synth.sensors import NoiseModel
 from pivot_testbed.synth.trajectories import v1_metadata_entry
@@ -269,7 +269,17 @@ def read_ground_truth(path: str | os.PathLike[str]) -> GroundTruth:
     source = Path(path)
     if source.is_dir():
         source = source / GROUND_TRUTH_NAME
-    document = json.loads(source.read_text(encoding="utf-8"))
+    document = read_json(source, f"{source} (ground truth)")
+    try:
+        return _ground_truth(document, source)
+    except (KeyError, IndexError, TypeError, ValueError) as error:
+        if str(error).startswith(str(source)):
+            raise
+        problem = f"missing field {error}" if isinstance(error, KeyError) else f"{type(error).__name__}: {error}"
+        raise ValueError(f"{source}: not a valid PIVOT synthetic ground truth ({problem})") from None
+
+
+def _ground_truth(document: Any, source: Path) -> GroundTruth:
     if not isinstance(document, dict) or document.get("kind") != KIND:
         raise ValueError(f"{source}: not a PIVOT synthetic ground truth (kind {KIND!r} expected)")
     if document.get("schema_version") != SCHEMA_VERSION:

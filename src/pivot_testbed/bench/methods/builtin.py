@@ -17,7 +17,6 @@ hole filling + the background map (`splat`), one PNG per camera.
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, fields
@@ -27,6 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from pivot_testbed import jsonio
 from pivot_testbed.bench.methods.cloud import PointStage, TrainedCloud, load_cloud, save_cloud
 from pivot_testbed.bench.methods.dense import DenseOptions, dense_points
 from pivot_testbed.bench.methods.environment import EnvironmentOptions, learn_environment
@@ -190,7 +190,7 @@ class BuiltinMethod:
         summary["points"] = len(cloud)
         summary["train_s"] = time.perf_counter() - start
         summary["settings"] = self.settings()
-        atomic_write_text(work_dir / TRAIN_SUMMARY, json.dumps(summary, indent=1, default=str) + "\n")
+        atomic_write_text(work_dir / TRAIN_SUMMARY, jsonio.dumps(summary, TRAIN_SUMMARY, indent=1, default=str) + "\n")
 
     def render(self, export_dir: Path, work_dir: Path, cameras: Sequence[EvalCamera], out_dir: Path) -> None:
         """Write `out_dir/<camera.id>.png` for every camera from the points `train` kept in `work_dir`."""

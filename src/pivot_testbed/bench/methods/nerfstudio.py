@@ -17,7 +17,6 @@ of `PIVOT_V1_ITERATIONS`; renders are always at the evaluation camera's full siz
 
 from __future__ import annotations
 
-import json
 import os
 import subprocess
 import time
@@ -30,6 +29,7 @@ from typing import Any, cast
 
 import numpy as np
 
+from pivot_testbed import jsonio
 from pivot_testbed.bench.methods.protocol import EvalCamera, Method
 from pivot_testbed.export.condition import ExportFormat, MixedModels
 from pivot_testbed.export.layout import TRANSFORMS
@@ -278,7 +278,7 @@ class NerfstudioMethod:
         if not self.config_path(work_dir).is_file():
             raise NerfstudioError(f"ns-train wrote no {self.config_path(work_dir)}; see {work_dir / TRAIN_LOG}")
         record = {"command": command, "device": device, "seed": seed, "train_s": seconds, "settings": self.settings()}
-        atomic_write_text(work_dir / RUN_RECORD, json.dumps(record, indent=1) + "\n")
+        atomic_write_text(work_dir / RUN_RECORD, jsonio.dumps(record, RUN_RECORD, indent=1) + "\n")
 
     def render(self, export_dir: Path, work_dir: Path, cameras: Sequence[EvalCamera], out_dir: Path) -> None:
         """Render every camera into `out_dir/<id>.png` at its full size (the renderer reads eval_cameras.json)."""
@@ -287,7 +287,7 @@ class NerfstudioMethod:
         if not config.is_file():
             raise NerfstudioError(f"{config}: no trained model in {work_dir} (run train first)")
         ids = work_dir / "render_ids.json"
-        atomic_write_text(ids, json.dumps([camera.id for camera in cameras]) + "\n")
+        atomic_write_text(ids, jsonio.dumps([camera.id for camera in cameras], str(ids)) + "\n")
         env = self._env()
         command = [
             str(env / "bin/python"), "-m", "pivot_nerfstudio.render",

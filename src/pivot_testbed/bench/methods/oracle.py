@@ -28,7 +28,6 @@ refused.
 from __future__ import annotations
 
 import hashlib
-import json
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -38,6 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from pivot_testbed import jsonio
 from pivot_testbed.bench.methods.protocol import EvalCamera, write_render
 from pivot_testbed.bench.methods.training_views import read_model
 from pivot_testbed.export.condition import ExportFormat
@@ -109,7 +109,7 @@ def _manifest(export_dir: Path) -> dict[str, Any]:
     path = export_dir / MANIFEST
     if not path.is_file():
         raise FileNotFoundError(f"{path}: export manifest not found")
-    document: dict[str, Any] = json.loads(path.read_text(encoding="utf-8"))
+    document: dict[str, Any] = jsonio.read_json(path)
     return document
 
 
@@ -225,14 +225,14 @@ class OracleMethod:
             "settings": self.settings(),
         }
         work_dir.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(work_dir / PLACEMENT_FILE, json.dumps(document, indent=1) + "\n")
+        atomic_write_text(work_dir / PLACEMENT_FILE, jsonio.dumps(document, PLACEMENT_FILE, indent=1) + "\n")
 
     def render(self, export_dir: Path, work_dir: Path, cameras: Sequence[EvalCamera], out_dir: Path) -> None:
         """Write `out_dir/<camera.id>.png` for every camera: the true world at the camera's pose and intrinsics."""
         path = Path(work_dir) / PLACEMENT_FILE
         if not path.is_file():
             raise FileNotFoundError(f"{path}: not found; train the oracle first")
-        placement = Placement.from_document(json.loads(path.read_text(encoding="utf-8")))
+        placement = Placement.from_document(jsonio.read_json(path))
         world = make_world(placement.world_seed, placement.world_size_m)
         for camera in cameras:
             pose = placement.truth_from_cam(camera.world_from_cam)

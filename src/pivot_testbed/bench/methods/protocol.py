@@ -8,7 +8,6 @@ sees the same poses and intrinsics.
 
 from __future__ import annotations
 
-import json
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -24,6 +23,7 @@ from pydantic import ValidationError
 from pivot_testbed.export.condition import ExportFormat
 from pivot_testbed.export.layout import EVAL_CAMERAS
 from pivot_testbed.fsutil import atomic_write_bytes
+from pivot_testbed.jsonio import JsonFileError, read_json
 from pivot_testbed.scene.model import Intrinsics, check_rotation
 
 ROLES = ("seen", "unseen")
@@ -165,9 +165,9 @@ def read_eval_cameras(export_dir: Path) -> list[EvalCamera]:
     if not path.is_file():
         raise EvalCamerasError(f"{path}: evaluation cameras not found (is {export_dir} an export folder?)")
     try:
-        document = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        raise EvalCamerasError(f"{path}: not valid JSON ({error})") from None
+        document = read_json(path)
+    except JsonFileError as error:
+        raise EvalCamerasError(str(error)) from None
     if not isinstance(document, dict):
         raise EvalCamerasError(f"{path}: expected a JSON object")
     records = _field(document, "cameras", str(path))

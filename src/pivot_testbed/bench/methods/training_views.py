@@ -19,6 +19,7 @@ from PIL import Image
 
 from pivot_testbed.export.layout import COLMAP_MODEL, IMAGES, MANIFEST
 from pivot_testbed.geometry.frames import invert_pose
+from pivot_testbed.jsonio import read_json
 from pivot_testbed.scene.enums import IntrinsicsSource
 from pivot_testbed.scene.model import Intrinsics
 
@@ -42,7 +43,7 @@ def intrinsics_source(export_dir: Path) -> IntrinsicsSource:
     """The intrinsics source of every exported camera, from `manifest.json` (`condition.intrinsics`)."""
     path = export_dir / MANIFEST
     try:
-        value = json.loads(path.read_text(encoding="utf-8"))["condition"]["intrinsics"]
+        value = read_json(path)["condition"]["intrinsics"]
         return IntrinsicsSource(value)
     except FileNotFoundError:
         raise FileNotFoundError(f"{path}: export manifest not found") from None

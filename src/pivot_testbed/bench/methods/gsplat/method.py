@@ -11,11 +11,11 @@ registry (and `pivot --help`) stays light.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from pivot_testbed import jsonio
 from pivot_testbed.bench.methods.gsplat.settings import IMPLEMENTATION_VERSION, GsplatSettings
 from pivot_testbed.bench.methods.protocol import EvalCamera, write_render
 from pivot_testbed.export.condition import ExportFormat
@@ -58,7 +58,7 @@ class GsplatMethod:
         work_dir.mkdir(parents=True, exist_ok=True)
         result.gaussians.save(work_dir)
         summary = {**result.summary, "export_points": len(xyz), "settings": self.settings()}
-        atomic_write_text(work_dir / TRAIN_SUMMARY, json.dumps(summary, indent=1, default=str) + "\n")
+        atomic_write_text(work_dir / TRAIN_SUMMARY, jsonio.dumps(summary, TRAIN_SUMMARY, indent=1, default=str) + "\n")
 
     def render(self, export_dir: Path, work_dir: Path, cameras: Sequence[EvalCamera], out_dir: Path) -> None:
         """Write `out_dir/<camera.id>.png` for every camera, at its intrinsics (distortion included) and size."""
