@@ -11,7 +11,7 @@ import contextlib
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import IO
 
@@ -110,6 +110,13 @@ def link_or_copy(source: str | os.PathLike[str], target: str | os.PathLike[str])
         return False
 
 
+def _resolved(path: Path, where: str) -> Path:
+    try:
+        return path.resolve()
+    except RuntimeError:  # Python 3.11's pathlib: "Symlink loop from ..."
+        raise ValueError(f"{where}: {path} is a loop of symlinks") from None
+
+
 def resolve_inside(base: str | os.PathLike[str], relative: str, where: str) -> Path:
     """`base / relative` with every symlink resolved; ValueError naming `where` unless it stays inside `base`.
 
@@ -118,7 +125,7 @@ def resolve_inside(base: str | os.PathLike[str], relative: str, where: str) -> P
     `scene.json: $.trajectories[0].frames[3].image`).
     """
     root = Path(base).resolve()
-    target = (root / relative).resolve()
+    target = _resolved(root / relative, where)
     if target != root and root not in target.parents:
         raise ValueError(f"{where}: {relative!r} resolves to {target}, outside the folder {root}")
     return target
@@ -126,7 +133,7 @@ def resolve_inside(base: str | os.PathLike[str], relative: str, where: str) -> P
 
 def regular_file(path: Path, where: str, what: str = "file") -> Path:
     """`path` resolved, if it is a regular file (not a folder, device or FIFO); else an error naming `where`."""
-    resolved = path.resolve()
+    resolved = _resolved(path, where)
     if not resolved.exists():
         raise FileNotFoundError(f"{where}: {what} not found")
     if not resolved.is_file():
@@ -134,10 +141,12 @@ def regular_file(path: Path, where: str, what: str = "file") -> Path:
     return resolved
 
 
-def check_output_folder(out: Path, inputs: dict[str, Path], own_files: tuple[str, ...], command: str) -> None:
+def check_output_folder(
+    out: Path, inputs: Sequence[tuple[str, Path]], own_files: tuple[str, ...], command: str
+) -> None:
     """Refuse an output folder that would mix with an input or with unrelated files, before anything is written.
 
-    `inputs` names each input (e.g. `{"capture folder": raw}`): the output may not be one of them, lie inside
+    `inputs` names each input (e.g. `[("capture folder", raw)]`): the output may not be one of them, lie inside
     one, or hold one (either way round, after resolving symlinks). An existing non-empty output folder must be
     an earlier output of the same `command`, recognised by one of `own_files` in it (a marker or document the
     command writes). Raises ValueError / FileExistsError / NotADirectoryError naming the folder.
@@ -145,7 +154,7 @@ def check_output_folder(out: Path, inputs: dict[str, Path], own_files: tuple[str
     if (out.exists() or out.is_symlink()) and not out.is_dir():
         raise NotADirectoryError(f"{out}: exists and is not a folder")
     target = out.resolve()
-    for label, path in inputs.items():
+    for label, path in inputs:
         source = path.resolve()
         if target == source:
             raise ValueError(f"{out}: the output folder is the {label} {path}; choose another folder")

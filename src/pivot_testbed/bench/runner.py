@@ -36,7 +36,7 @@ from pivot_testbed.export.api import ExportResult, export_scene
 from pivot_testbed.export.condition import ExportCondition, ExportOptions, Holdout, MixedModels, Roles
 from pivot_testbed.export.normalization import Normalization, compute_normalization
 from pivot_testbed.export.split import FrameSplit, PlannedFrame
-from pivot_testbed.fsutil import atomic_write_text
+from pivot_testbed.fsutil import atomic_write_text, check_output_folder
 from pivot_testbed.metrics import ImageMetrics, MetricSettings
 from pivot_testbed.scene.conditions import PoseCondition, select_pose
 from pivot_testbed.scene.enums import UnregisteredPolicy
@@ -262,8 +262,13 @@ def run_one(plan: RunPlan, run_root: Path, normalization: Normalization, metric_
 SPEC_FILE = "spec.json"
 
 
-def claim_run_root(run_root: Path, spec: Spec) -> None:
-    """Record the spec a run folder belongs to; a folder made by another spec is an error."""
+def claim_run_root(run_root: Path, spec: Spec, scene_dirs: Sequence[Path] = ()) -> None:
+    """Record the spec a run folder belongs to; a folder made by another spec is an error.
+
+    So is a run folder that is, holds or lies inside one of `scene_dirs`, or a non-empty folder that is no run
+    folder (it has no `spec.json`).
+    """
+    check_output_folder(run_root, [("scene folder", Path(s)) for s in scene_dirs], (SPEC_FILE,), "pivot bench run")
     document = spec.model_dump(mode="json")
     marker = run_root / SPEC_FILE
     if marker.is_file():

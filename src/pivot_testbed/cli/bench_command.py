@@ -103,7 +103,7 @@ def run(
         method_by_name(plan.method, benchmark=plan.benchmark, **plan.method_options)
     if target is not None:
         check_address(target)  # an unreachable cluster fails here, before the run folder is written
-    claim_run_root(out, chosen)
+    claim_run_root(out, chosen, [scene_file(s).parent for s in scene])
     settings = MetricSettings(lpips_net=lpips_net)  # type: ignore[arg-type]
     with show_progress(console) as shown:
         finished = 0

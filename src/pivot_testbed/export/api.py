@@ -175,7 +175,7 @@ def export_scene(
     scene = load_scene(file)
     scene_dir = file.parent
     check_target(out, overwrite)
-    check_output_folder(out, {"scene folder": scene_dir}, (MANIFEST,), "pivot export")
+    check_output_folder(out, [("scene folder", scene_dir)], (MANIFEST,), "pivot export")
     refit = None
     if options.condition.refits_poses:
         refit = refit_scene_poses(scene, scene_dir, options.condition.intrinsics)

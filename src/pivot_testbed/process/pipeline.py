@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from pivot_testbed import __version__, jsonio
-from pivot_testbed.fsutil import atomic_write_text
+from pivot_testbed.fsutil import atomic_write_text, check_output_folder
 from pivot_testbed.process.config import ProcessConfig
 from pivot_testbed.process.frames_stage import Progress, run_frames_stage
 from pivot_testbed.process.measured import measured_poses
@@ -28,7 +28,7 @@ from pivot_testbed.process.raw_capture import GROUND_TRUTH_FILE, RawCapture, rea
 from pivot_testbed.process.sfm_stage import run_sfm_stage
 from pivot_testbed.process.stats_stage import run_stats_stage
 from pivot_testbed.scene.enums import PoseSource
-from pivot_testbed.scene.io import dump_scene, load_scene, save_scene
+from pivot_testbed.scene.io import SCENE_FILE, dump_scene, load_scene, save_scene
 from pivot_testbed.scene.model import Scene
 
 STATE_DIR = ".pivot"
@@ -188,6 +188,7 @@ def process_capture(
     step of the sfm stage (`features`, `matching`, `mapping`, `georegistration`) as it starts.
     """
     config = config or ProcessConfig()
+    check_output_folder(Path(scene_dir), [("capture folder", Path(raw_dir))], (STATE_DIR, SCENE_FILE), "pivot process")
     raw = read_raw_capture(raw_dir, config.calibration_files)
     name = check_scene_name(scene_name) if scene_name is not None else default_scene_name(raw_dir, scene_dir)
     handler = _attach_log(scene_dir)

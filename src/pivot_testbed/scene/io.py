@@ -121,7 +121,8 @@ def scene_paths(scene: Scene, scene_dir: Path, frames: Iterable[Frame] | None = 
     for frame, where in _image_json_paths(scene):
         if wanted is None or frame.id in wanted:
             label = f"{file}: {where}"
-            out[frame.id] = regular_file(resolve_inside(scene_dir, frame.image, label), f"{label}: {frame.image!r}", "image")
+            resolved = resolve_inside(scene_dir, frame.image, label)
+            out[frame.id] = regular_file(resolved, f"{label}: {frame.image!r}", "image")
     return out
 
 

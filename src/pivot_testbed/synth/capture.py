@@ -49,7 +49,7 @@ from numpy.typing import NDArray
 
 from pivot_testbed import jsonio
 from pivot_testbed.compat.v1_calibration import v1_calibration_name, write_v1_calibration
-from pivot_testbed.fsutil import atomic_write_text
+from pivot_testbed.fsutil import atomic_write_text, check_output_folder
 from pivot_testbed.geometry.rotations import wrap_deg
 from pivot_testbed.scene.model import Intrinsics
 from pivot_testbed.synth.formats import (
@@ -516,10 +516,12 @@ def _write_flight(
 
 
 def _check_target(out_dir: Path, overwrite: bool) -> None:
+    """A new or empty folder, or with `overwrite` an earlier capture (its ground truth marks it) and nothing else."""
     if out_dir.exists() and not out_dir.is_dir():
         raise NotADirectoryError(f"output {out_dir} exists and is not a folder")
     if out_dir.is_dir() and any(out_dir.iterdir()) and not overwrite:
         raise FileExistsError(f"output folder {out_dir} exists and is not empty (pass --overwrite to replace it)")
+    check_output_folder(out_dir, [], (GROUND_TRUTH_NAME,), "pivot synth")
 
 
 def _move_into_place(staging: Path, out_dir: Path) -> None:

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pivot_testbed.scene.io import load_scene, scene_file
+from pivot_testbed.scene.io import load_scene, scene_file, scene_file_path
 from pivot_testbed.scene.model import Scene
 from pivot_testbed.scene.points import PointCloud, read_points_ply
 
@@ -36,7 +36,9 @@ def load_viewer_scene(path: str | Path) -> ViewerScene:
         problems.append("points: the scene names no point cloud")
     else:
         try:
-            cloud = read_points_ply(folder / scene.points)
+            points_file = scene_file_path(scene, folder, "points")
+            assert points_file is not None
+            cloud = read_points_ply(points_file)
         except (FileNotFoundError, ValueError) as error:
             problems.append(f"points: {error}")
     return ViewerScene(scene=scene, folder=folder, cloud=cloud, problems=problems)

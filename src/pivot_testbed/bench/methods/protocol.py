@@ -22,7 +22,7 @@ from pydantic import ValidationError
 
 from pivot_testbed.export.condition import ExportFormat
 from pivot_testbed.export.layout import EVAL_CAMERAS
-from pivot_testbed.fsutil import atomic_write_bytes
+from pivot_testbed.fsutil import atomic_write_bytes, resolve_inside
 from pivot_testbed.jsonio import JsonFileError, read_json
 from pivot_testbed.scene.model import Intrinsics, check_rotation
 
@@ -179,6 +179,10 @@ def read_eval_cameras(export_dir: Path) -> list[EvalCamera]:
         label = record.get("id") if isinstance(record, dict) else None
         where = f"{path}: cameras[{index}]" + (f" ({label})" if isinstance(label, str) else "")
         camera = _camera(record, where)
+        try:  # the ground truth is read through this path: a symlink out of the export is refused
+            resolve_inside(export_dir, camera.image, f"{where}.image")
+        except ValueError as error:
+            raise EvalCamerasError(str(error)) from None
         if camera.id in seen_ids:
             raise EvalCamerasError(f"{where}.id: {camera.id!r} appears twice")
         seen_ids.add(camera.id)
