@@ -145,7 +145,7 @@ class Pose(_Model):
         if not np.allclose(matrix[3], [0.0, 0.0, 0.0, 1.0], atol=1e-9):
             raise ValueError(f"last row must be [0, 0, 0, 1], got {matrix[3].tolist()}")
         check_rotation(matrix[:3, :3])
-        distance_m = float(np.linalg.norm(matrix[:3, 3]))
+        distance_m = math.hypot(*matrix[:3, 3].tolist())
         if not distance_m <= MAX_POSITION_M:
             raise ValueError(
                 f"camera centre {matrix[:3, 3].tolist()} is {distance_m:.3g} m from the world's origin "
