@@ -106,7 +106,7 @@ def _truncated_png(path: Path) -> None:
     path.write_bytes(buffer.getvalue()[: len(buffer.getvalue()) // 2])
 
 
-BROKEN_IMAGES: dict[str, tuple[Callable[[Path], None], tuple[str, ...]]] = {
+BROKEN_IMAGES: dict[str, tuple[Callable[[Path], object], tuple[str, ...]]] = {
     "truncated-jpeg-downscale": (_truncate, ("--downscale", "2")),
     "truncated-png-downscale": (_truncated_png, ("--downscale", "2")),
     "empty-file": (lambda path: path.write_bytes(b""), ()),
@@ -185,9 +185,19 @@ def test_a_scene_file_that_is_not_a_scene_document_names_the_file(case: str, sce
     assert not (tmp_path / "o").exists()
 
 
+def _dangling_scene_file(scene: Path) -> None:
+    (scene / "scene.json").unlink()
+    (scene / "scene.json").symlink_to("gone")
+
+
+def _folder_as_scene_file(scene: Path) -> None:
+    (scene / "scene.json").unlink()
+    (scene / "scene.json").mkdir()
+
+
 UNREADABLE_SCENES: dict[str, Callable[[Path], None]] = {
-    "scene-json-is-a-dangling-symlink": lambda s: ((s / "scene.json").unlink(), (s / "scene.json").symlink_to("gone")),
-    "scene-json-is-a-folder": lambda s: ((s / "scene.json").unlink(), (s / "scene.json").mkdir()),
+    "scene-json-is-a-dangling-symlink": _dangling_scene_file,
+    "scene-json-is-a-folder": _folder_as_scene_file,
     "scene-json-missing": lambda s: (s / "scene.json").unlink(),
 }
 

@@ -66,7 +66,11 @@ FAR_CENTRES = {
 def test_a_camera_centre_beyond_the_bound_is_a_validation_error_naming_the_frame(case: str, tmp_path: Path) -> None:
     folder = _scene_with_centre(tmp_path / "scene", FAR_CENTRES[case])
     where = "$.trajectories[0].frames[1].poses.measured.world_from_cam"
-    for args in (["distance", folder, "--json", "--source", "measured"], ["info", folder, "--json"]):
+    commands: list[list[str | Path]] = [
+        ["distance", folder, "--json", "--source", "measured"],
+        ["info", folder, "--json"],
+    ]
+    for args in commands:
         outcome = pivot(*args)
         assert_user_error(outcome, str(folder / SCENE_FILE), where, "orbit_inward_low/0001", "from the world's origin")
         assert "Infinity" not in outcome.output and "NaN" not in outcome.output

@@ -30,6 +30,16 @@ def _unrelated(folder: Path) -> Path:
     return folder
 
 
+def _link(link: Path, target: Path) -> Path:
+    link.symlink_to(target)
+    return link
+
+
+def _file(path: Path) -> Path:
+    path.write_text("x")
+    return path
+
+
 def _with_file(folder: Path, name: str) -> Path:
     (folder / name).write_text("{}")
     return folder
@@ -44,11 +54,11 @@ PROCESS_TARGETS: dict[str, tuple[Callable[[Path, Path], Path], str]] = {
     ),
     "scene-holds-the-capture": (lambda raw, tmp: raw.parent, "the output folder holds the capture folder"),
     "scene-symlink-to-the-capture": (
-        lambda raw, tmp: (tmp / "link").symlink_to(raw) or tmp / "link",
+        lambda raw, tmp: _link(tmp / "link", raw),
         "the output folder is the capture folder",
     ),
     "scene-symlink-into-the-capture": (
-        lambda raw, tmp: (tmp / "link").symlink_to(raw / "DCIM") or tmp / "link" / "scene",
+        lambda raw, tmp: _link(tmp / "link", raw / "DCIM") / "scene",
         "the output folder is inside the capture folder",
     ),
     "scene-is-unrelated-files": (
@@ -56,7 +66,7 @@ PROCESS_TARGETS: dict[str, tuple[Callable[[Path, Path], Path], str]] = {
         "is not an earlier `pivot process` output (it has no .pivot or scene.json)",
     ),
     "scene-is-a-file": (
-        lambda raw, tmp: (tmp / "file").write_text("x") and tmp / "file",
+        lambda raw, tmp: _file(tmp / "file"),
         "exists and is not a folder",
     ),
 }
@@ -84,7 +94,7 @@ EXPORT_TARGETS: dict[str, tuple[Callable[[Path, Path], Path], tuple[str, ...], s
     "export-is-the-scene": (lambda scene, tmp: scene, ("--overwrite",), "the output folder is the scene folder"),
     "export-holds-the-scene": (lambda scene, tmp: tmp, ("--overwrite",), "the output folder holds the scene folder"),
     "export-symlink-into-the-scene": (
-        lambda scene, tmp: (tmp / "link").symlink_to(scene / "sfm") or tmp / "link" / "exp",
+        lambda scene, tmp: _link(tmp / "link", scene / "sfm") / "exp",
         (),
         "the output folder is inside the scene folder",
     ),
@@ -104,7 +114,7 @@ EXPORT_TARGETS: dict[str, tuple[Callable[[Path, Path], Path], tuple[str, ...], s
         "is not an earlier `pivot export` output",
     ),
     "export-is-a-file": (
-        lambda scene, tmp: (tmp / "file").write_text("x") and tmp / "file",
+        lambda scene, tmp: _file(tmp / "file"),
         ("--overwrite",),
         "exists and is not a folder",
     ),
@@ -142,7 +152,7 @@ SYNTH_TARGETS: dict[str, tuple[Callable[[Path], Path], str]] = {
         lambda tmp: _with_file(_unrelated(tmp / "scene"), "scene.json"),
         "is not an earlier `pivot synth` output",
     ),
-    "overwrite-a-file": (lambda tmp: (tmp / "file").write_text("x") and tmp / "file", "is not a folder"),
+    "overwrite-a-file": (lambda tmp: _file(tmp / "file"), "is not a folder"),
 }
 
 

@@ -88,9 +88,19 @@ def test_a_symlink_inside_the_scene_is_followed_and_the_file_itself_is_linked(sc
     assert not exported.is_symlink() and exported.stat().st_ino == real.stat().st_ino
 
 
+def _folder_instead(path: Path) -> None:
+    path.unlink()
+    path.mkdir()
+
+
+def _fifo_instead(path: Path) -> None:
+    path.unlink()
+    os.mkfifo(path)
+
+
 NOT_FILES: dict[str, Callable[[Path], None]] = {
-    "image-is-a-folder": lambda scene: ((scene / FIRST_IMAGE).unlink(), (scene / FIRST_IMAGE).mkdir()),
-    "image-is-a-fifo": lambda scene: ((scene / FIRST_IMAGE).unlink(), os.mkfifo(scene / FIRST_IMAGE)),
+    "image-is-a-folder": lambda scene: _folder_instead(scene / FIRST_IMAGE),
+    "image-is-a-fifo": lambda scene: _fifo_instead(scene / FIRST_IMAGE),
     "image-is-a-dangling-symlink": lambda scene: _replace_with_link(scene / FIRST_IMAGE, "gone.jpg"),
     "image-is-a-symlink-loop": lambda scene: _replace_with_link(scene / FIRST_IMAGE, "0000.jpg"),
     "image-missing": lambda scene: (scene / FIRST_IMAGE).unlink(),

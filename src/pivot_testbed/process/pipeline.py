@@ -159,7 +159,9 @@ def default_scene_name(raw_dir: Path, scene_dir: Path) -> str:
 def check_scene_name(name: str) -> str:
     """A scene name is one path component: benchmark runs are filed under it (`BM1/<scene>/...`)."""
     if not name.strip() or set(name) == {"."} or any(c in name for c in "/\\"):
-        raise ValueError(f"scene name {name!r}: expected a name without / or \\, not only dots (it names folders)")
+        raise ValueError(
+            f"scene name {name!r}: expected a non-empty name without / or \\, not only dots (it names folders)"
+        )
     return name
 
 
@@ -188,7 +190,9 @@ def process_capture(
     step of the sfm stage (`features`, `matching`, `mapping`, `georegistration`) as it starts.
     """
     config = config or ProcessConfig()
-    check_output_folder(Path(scene_dir), [("capture folder", Path(raw_dir))], (STATE_DIR, SCENE_FILE), "pivot process")
+    check_output_folder(
+        Path(scene_dir), [("capture folder", Path(raw_dir))], (STATE_DIR, SCENE_FILE, LOG_FILE), "pivot process"
+    )
     raw = read_raw_capture(raw_dir, config.calibration_files)
     name = check_scene_name(scene_name) if scene_name is not None else default_scene_name(raw_dir, scene_dir)
     handler = _attach_log(scene_dir)
