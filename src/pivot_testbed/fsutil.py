@@ -163,7 +163,8 @@ def check_output_folder(
         if target in source.parents:
             raise ValueError(f"{out}: the output folder holds the {label} {path}; choose a folder outside it")
     if out.is_dir() and any(out.iterdir()) and not any((out / name).exists() for name in own_files):
+        names = ", ".join(own_files[:-1]) + " or " + own_files[-1] if len(own_files) > 1 else own_files[0]
         raise FileExistsError(
-            f"{out}: folder is not empty and is not an earlier `{command}` output (it has no "
-            f"{' or '.join(own_files)}); choose a new or empty folder"
+            f"{out}: folder is not empty and is not an earlier `{command}` output (it has no {names}); "
+            "choose a new or empty folder"
         )

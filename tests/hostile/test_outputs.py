@@ -63,7 +63,7 @@ PROCESS_TARGETS: dict[str, tuple[Callable[[Path, Path], Path], str]] = {
     ),
     "scene-is-unrelated-files": (
         lambda raw, tmp: _unrelated(tmp / "mine"),
-        "is not an earlier `pivot process` output (it has no .pivot or scene.json)",
+        "is not an earlier `pivot process` output (it has no .pivot, scene.json or process.log)",
     ),
     "scene-is-a-file": (
         lambda raw, tmp: _file(tmp / "file"),

@@ -40,7 +40,7 @@ from pivot_testbed.export.split import FrameSplit, SplitPlan, plan_split
 from pivot_testbed.export.undistort import Undistortion, undistort_image, undistortion_for
 from pivot_testbed.fsutil import check_output_folder, check_target, staged_folder
 from pivot_testbed.scene.enums import CameraModel
-from pivot_testbed.scene.io import load_scene, scene_file, scene_file_path, scene_paths
+from pivot_testbed.scene.io import frame_image_paths, load_scene, scene_file, scene_file_path
 from pivot_testbed.scene.model import Intrinsics, Scene
 from pivot_testbed.scene.points import PointCloud, read_points_ply, write_points_ply
 from pivot_testbed.sfm.refit import SceneRefit, refit_scene_poses, with_refit_poses
@@ -121,7 +121,7 @@ def _write_images(
 ) -> dict[str, int]:
     """Link (else copy) the captured images, write the undistorted copies and every downscale.
 
-    `images` holds each frame's captured image resolved inside the scene folder (`scene_paths`), so what is
+    `images` holds each frame's captured image resolved inside the scene folder (`frame_image_paths`), so what is
     linked is the file itself, never a symlink.
     """
     placements: Counter[str] = Counter()
@@ -187,7 +187,7 @@ def export_scene(
     nerfstudio = options.format is ExportFormat.NERFSTUDIO
     camera_models = plan_camera_models(plan, options.mixed_models) if nerfstudio else None
     undistort = camera_models is not None and camera_models.undistort
-    images = scene_paths(scene, scene_dir, (p.frame for p in plan.exported))
+    images = frame_image_paths(scene, scene_dir, (p.frame for p in plan.exported))
     frames, undistortions = _exported_frames(plan, normalization, undistort, images)
     points = _points(scene, scene_dir, normalization, refit)
     header = {"scene": scene.name, "condition": options.condition.as_dict()}

@@ -108,7 +108,7 @@ def _image_json_paths(scene: Scene) -> Iterator[tuple[Frame, str]]:
             yield frame, f"$.trajectories[{t}].frames[{f}].image (frame {frame.id!r})"
 
 
-def scene_paths(scene: Scene, scene_dir: Path, frames: Iterable[Frame] | None = None) -> dict[str, Path]:
+def frame_image_paths(scene: Scene, scene_dir: Path, frames: Iterable[Frame] | None = None) -> dict[str, Path]:
     """Every frame's image (of `frames`, default all), resolved, by frame id; each must be a file in `scene_dir`.
 
     The scene's paths are checked as text by the model (relative, no `..`); here they are resolved with
