@@ -52,6 +52,11 @@ def test_existing_output_needs_overwrite(tmp_path: Path) -> None:
     assert result.exit_code == 2
     assert "exists and is not empty" in result.output and "--overwrite" in result.output
     assert _entries(out) == ["keep.txt"] and _entries(tmp_path) == ["capture"]
+    # --overwrite replaces an earlier capture only, never a folder of other files (issue 21).
+    result = runner.invoke(app, ["synth", str(out), *SMALL, "--overwrite"])
+    assert result.exit_code == 2 and "not an earlier `pivot synth` output" in result.output
+    assert _entries(out) == ["keep.txt"] and _entries(tmp_path) == ["capture"]
+    (out / "ground_truth.json").write_text("{}")  # the marker of an earlier capture, beside a stray file
     result = runner.invoke(app, ["synth", str(out), *SMALL, "--overwrite"])
     assert result.exit_code == 0, result.output
     assert "keep.txt" not in _entries(out) and "ground_truth.json" in _entries(out)
