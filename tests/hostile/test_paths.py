@@ -14,6 +14,8 @@ from pivot_testbed.bench.methods.protocol import EvalCamerasError, read_eval_cam
 from pivot_testbed.export.layout import EVAL_CAMERAS
 from pivot_testbed.fsutil import link_or_copy, resolve_inside
 from pivot_testbed.scene.io import SceneFileError, load_scene, scene_file_path
+from pivot_testbed.viewer.loading import contained_image
+from pivot_testbed.viewer.thumbnails import ThumbnailCache
 from tests.hostile.conftest import EXPORT_ARGS, assert_user_error, pivot, snapshot
 
 FIRST_IMAGE = "images/orbit_inward_low/0000.jpg"
@@ -290,3 +292,15 @@ def test_resolve_inside_checks_the_resolved_path(relative: str, tmp_path: Path) 
     (base / "link").symlink_to(tmp_path)
     with pytest.raises(ValueError, match=r"doc.json: \$.x: .* outside the folder"):
         resolve_inside(base, relative, "doc.json: $.x")
+
+
+@pytest.mark.parametrize("escape", ["image-symlink-absolute", "trajectory-folder-symlink"])
+def test_the_viewer_shows_an_image_that_links_outside_as_unreadable(
+    escape: str, scene_copy: Path, outside_file: Path
+) -> None:
+    ESCAPES[escape](scene_copy, outside_file)
+    inside = contained_image(scene_copy, "images/orbit_inward_mid/0000.jpg")
+    assert inside is not None and inside.is_file()
+    assert contained_image(scene_copy, FIRST_IMAGE) is None
+    images, unreadable = ThumbnailCache().get_many([inside, contained_image(scene_copy, FIRST_IMAGE)], (32, 18))
+    assert unreadable == 1 and images[0].shape == (18, 32, 3) and images[0].std() > 0

@@ -42,7 +42,7 @@ from pivot_testbed.viewer.layers import (
     point_subset,
     trajectory_poses,
 )
-from pivot_testbed.viewer.loading import ViewerScene, load_viewer_scene
+from pivot_testbed.viewer.loading import ViewerScene, contained_image, load_viewer_scene
 from pivot_testbed.viewer.panels import ChartsPanel, FramePanel, ScenePanel
 from pivot_testbed.viewer.tables import scene_row, trajectory_row
 from pivot_testbed.viewer.thumbnails import (
@@ -391,9 +391,10 @@ class SceneViewer:
         """Show a frame's details and image in the Frame tab and mark it in the scene."""
         view = self._views[trajectory]
         frame = view.trajectory.frames[frame_index]
-        path = self.data.folder / frame.image
-        size_px = fit_size(path, FRAME_IMAGE_LONG_SIDE_PX)
-        self.frame_panel.show(frame_details(frame), None if size_px is None else load_image(path, size_px))
+        path = contained_image(self.data.folder, frame.image)
+        size_px = None if path is None else fit_size(path, FRAME_IMAGE_LONG_SIDE_PX)
+        image = None if path is None or size_px is None else load_image(path, size_px)
+        self.frame_panel.show(frame_details(frame), image)
         source = next((s for s in SELECTION_SOURCES if s in frame.poses), None)
         if source is not None:
             shape = view.shapes[source]

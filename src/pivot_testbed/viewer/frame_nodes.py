@@ -44,6 +44,7 @@ from pivot_testbed.viewer.layers import (
     pick_frustum,
     pick_quad,
 )
+from pivot_testbed.viewer.loading import contained_image
 from pivot_testbed.viewer.thumbnails import ImageArray, pack_atlases, thumbnail_size
 
 LAYER_SOURCE = {Layer.OPTIMIZED: PoseSource.OPTIMIZED, Layer.MEASURED: PoseSource.MEASURED, Layer.TRUE: PoseSource.TRUE}
@@ -209,11 +210,12 @@ class TrajectoryNodes:
 
     # Thumbnails.
 
-    def thumbnail_request(self, folder: Path, long_side_px: int) -> tuple[list[Path], tuple[int, int]]:
+    def thumbnail_request(self, folder: Path, long_side_px: int) -> tuple[list[Path | None], tuple[int, int]]:
         """The images of the optimized frustums (in instance order) and the thumbnail size for them."""
         instances = self.instances.get(PoseSource.OPTIMIZED)
         frames = self.trajectory.frames
-        paths = [] if instances is None else [folder / frames[i].image for i in instances.frame_indices]
+        indices = () if instances is None else instances.frame_indices
+        paths = [contained_image(folder, frames[int(i)].image) for i in indices]
         return paths, thumbnail_size(self.shapes[PoseSource.OPTIMIZED].aspect, long_side_px)
 
     @staticmethod

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pivot_testbed.fsutil import resolve_inside
 from pivot_testbed.scene.io import load_scene, scene_file, scene_file_path
 from pivot_testbed.scene.model import Scene
 from pivot_testbed.scene.points import PointCloud, read_points_ply
@@ -23,6 +24,17 @@ class ViewerScene:
     cloud: PointCloud | None
     problems: list[str] = field(default_factory=list)
     """Things the viewer shows without (e.g. `points: sparse/points.ply not found`)."""
+
+
+def contained_image(folder: Path, image: str) -> Path | None:
+    """A frame's image resolved inside the scene folder, or None where it resolves outside it (a symlink out).
+
+    The viewer never reads such a file: it shows the frame as it shows an unreadable image.
+    """
+    try:
+        return resolve_inside(folder, image, image)
+    except ValueError:
+        return None
 
 
 def load_viewer_scene(path: str | Path) -> ViewerScene:

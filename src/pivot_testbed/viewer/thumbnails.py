@@ -65,11 +65,12 @@ class ThumbnailCache:
         self._workers = workers
         self._max_entries = max_entries
 
-    def get_many(self, paths: Sequence[Path], size_px: tuple[int, int]) -> tuple[list[ImageArray], int]:
-        """Thumbnails of `paths` at `size_px` (placeholders where unreadable) and how many were unreadable."""
+    def get_many(self, paths: Sequence[Path | None], size_px: tuple[int, int]) -> tuple[list[ImageArray], int]:
+        """Thumbnails of `paths` at `size_px` (placeholders where unreadable or None) and how many those were."""
+        readable = [p for p in paths if p is not None]
         with self._lock:
-            known = {p: self._images[(p, size_px)] for p in paths if (p, size_px) in self._images}
-        missing = [p for p in dict.fromkeys(paths) if p not in known]
+            known = {p: self._images[(p, size_px)] for p in readable if (p, size_px) in self._images}
+        missing = [p for p in dict.fromkeys(readable) if p not in known]
         if missing:
             with ThreadPoolExecutor(max_workers=self._workers) as pool:
                 known.update(zip(missing, pool.map(lambda p: load_image(p, size_px), missing), strict=True))
@@ -78,7 +79,7 @@ class ThumbnailCache:
                 for key in list(self._images)[: max(0, len(self._images) - self._max_entries)]:
                     del self._images[key]
         placeholder = np.full((size_px[1], size_px[0], 3), PLACEHOLDER_GREY, dtype=np.uint8)
-        found = [known[p] for p in paths]
+        found = [None if p is None else known[p] for p in paths]
         return [placeholder if image is None else image for image in found], sum(image is None for image in found)
 
 
