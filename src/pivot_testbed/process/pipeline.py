@@ -25,8 +25,8 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
-from pivot_testbed import __version__
-from pivot_testbed.fsutil import atomic_write_text
+from pivot_testbed import __version__, jsonio
+from pivot_testbed.fsutil import atomic_write_text, check_output_folder
 from pivot_testbed.process.config import ProcessConfig
 from pivot_testbed.process.frames_stage import Progress, run_frames_stage
 from pivot_testbed.process.measured import measured_poses
@@ -35,7 +35,7 @@ from pivot_testbed.process.raw_capture import GROUND_TRUTH_FILE, RawCapture, rea
 from pivot_testbed.process.sfm_stage import run_sfm_stage
 from pivot_testbed.process.stats_stage import run_stats_stage
 from pivot_testbed.scene.enums import PoseSource
-from pivot_testbed.scene.io import dump_scene, load_scene, save_scene
+from pivot_testbed.scene.io import SCENE_FILE, dump_scene, load_scene, save_scene
 from pivot_testbed.scene.model import Scene
 
 STATE_DIR = ".pivot"
@@ -114,8 +114,8 @@ class _State:
         self.fingerprint = fingerprint
         self.completed: list[str] = []
         if self.file.is_file():
-            document = json.loads(self.file.read_text())
-            if document.get("fingerprint") == fingerprint:
+            document = jsonio.read_json(self.file)
+            if isinstance(document, dict) and document.get("fingerprint") == fingerprint:
                 self.completed = list(document.get("completed", []))
 
     def snapshot(self, stage: Stage) -> Path:
@@ -125,7 +125,9 @@ class _State:
         atomic_write_text(self.snapshot(stage), dump_scene(scene))
         self.completed = [s for s in self.completed if STAGES.index(Stage(s)) < STAGES.index(stage)]
         self.completed.append(stage.value)
-        atomic_write_text(self.file, json.dumps({"fingerprint": self.fingerprint, "completed": self.completed}))
+        atomic_write_text(
+            self.file, jsonio.dumps({"fingerprint": self.fingerprint, "completed": self.completed}, str(self.file))
+        )
 
     def resume_point(self, from_stage: Stage | None) -> tuple[int, Scene | None]:
         """Index of the first stage to run, and the scene the stage before it left."""
@@ -196,7 +198,7 @@ def default_scene_name(raw_dir: Path, scene_dir: Path) -> str:
     truth = raw_dir / GROUND_TRUTH_FILE
     if truth.is_file():
         try:
-            generator = json.loads(truth.read_text(encoding="utf-8"))["generator"]
+            generator = jsonio.read_json(truth)["generator"]
             return f"synth-{generator['preset']}-seed{int(generator['seed'])}"
         except (ValueError, KeyError, TypeError):
             log.warning("%s: no generator preset and seed; the scene is named after its folder", truth)
@@ -205,8 +207,10 @@ def default_scene_name(raw_dir: Path, scene_dir: Path) -> str:
 
 def check_scene_name(name: str) -> str:
     """A scene name is one path component: benchmark runs are filed under it (`BM1/<scene>/...`)."""
-    if not name.strip() or name in {".", ".."} or any(c in name for c in "/\\"):
-        raise ValueError(f"scene name {name!r}: expected a non-empty name without / or \\ (it names folders)")
+    if not name.strip() or set(name) == {"."} or any(c in name for c in "/\\"):
+        raise ValueError(
+            f"scene name {name!r}: expected a non-empty name without / or \\, not only dots (it names folders)"
+        )
     return name
 
 
@@ -237,6 +241,9 @@ def process_capture(
     makes the registration check an error (module docstring).
     """
     config = config or ProcessConfig()
+    check_output_folder(
+        Path(scene_dir), [("capture folder", Path(raw_dir))], (STATE_DIR, SCENE_FILE, LOG_FILE), "pivot process"
+    )
     raw = read_raw_capture(raw_dir, config.calibration_files)
     name = check_scene_name(scene_name) if scene_name is not None else default_scene_name(raw_dir, scene_dir)
     handler = _attach_log(scene_dir)

@@ -9,7 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pivot_testbed.scene.io import load_scene, scene_file
+from pivot_testbed.fsutil import resolve_inside
+from pivot_testbed.scene.io import load_scene, scene_file, scene_file_path
 from pivot_testbed.scene.model import Scene
 from pivot_testbed.scene.points import PointCloud, read_points_ply
 
@@ -25,6 +26,17 @@ class ViewerScene:
     """Things the viewer shows without (e.g. `points: sparse/points.ply not found`)."""
 
 
+def contained_image(folder: Path, image: str) -> Path | None:
+    """A frame's image resolved inside the scene folder, or None where it resolves outside it (a symlink out).
+
+    The viewer never reads such a file: it shows the frame as it shows an unreadable image.
+    """
+    try:
+        return resolve_inside(folder, image, image)
+    except ValueError:
+        return None
+
+
 def load_viewer_scene(path: str | Path) -> ViewerScene:
     """Load a scene folder (or its scene.json) and its point cloud, tolerating a missing or broken cloud."""
     file = scene_file(path)
@@ -36,7 +48,9 @@ def load_viewer_scene(path: str | Path) -> ViewerScene:
         problems.append("points: the scene names no point cloud")
     else:
         try:
-            cloud = read_points_ply(folder / scene.points)
+            points_file = scene_file_path(scene, folder, "points")
+            assert points_file is not None
+            cloud = read_points_ply(points_file)
         except (FileNotFoundError, ValueError) as error:
             problems.append(f"points: {error}")
     return ViewerScene(scene=scene, folder=folder, cloud=cloud, problems=problems)

@@ -8,7 +8,6 @@ sees the same poses and intrinsics.
 
 from __future__ import annotations
 
-import json
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -23,7 +22,8 @@ from pydantic import ValidationError
 
 from pivot_testbed.export.condition import ExportFormat
 from pivot_testbed.export.layout import EVAL_CAMERAS
-from pivot_testbed.fsutil import atomic_write_bytes
+from pivot_testbed.fsutil import atomic_write_bytes, resolve_inside
+from pivot_testbed.jsonio import JsonFileError, read_json
 from pivot_testbed.scene.model import Intrinsics, check_rotation
 
 ROLES = ("seen", "unseen")
@@ -165,9 +165,9 @@ def read_eval_cameras(export_dir: Path) -> list[EvalCamera]:
     if not path.is_file():
         raise EvalCamerasError(f"{path}: evaluation cameras not found (is {export_dir} an export folder?)")
     try:
-        document = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        raise EvalCamerasError(f"{path}: not valid JSON ({error})") from None
+        document = read_json(path)
+    except JsonFileError as error:
+        raise EvalCamerasError(str(error)) from None
     if not isinstance(document, dict):
         raise EvalCamerasError(f"{path}: expected a JSON object")
     records = _field(document, "cameras", str(path))
@@ -179,6 +179,10 @@ def read_eval_cameras(export_dir: Path) -> list[EvalCamera]:
         label = record.get("id") if isinstance(record, dict) else None
         where = f"{path}: cameras[{index}]" + (f" ({label})" if isinstance(label, str) else "")
         camera = _camera(record, where)
+        try:  # the ground truth is read through this path: a symlink out of the export is refused
+            resolve_inside(export_dir, camera.image, f"{where}.image")
+        except ValueError as error:
+            raise EvalCamerasError(str(error)) from None
         if camera.id in seen_ids:
             raise EvalCamerasError(f"{where}.id: {camera.id!r} appears twice")
         seen_ids.add(camera.id)
