@@ -133,6 +133,10 @@ def read_truth_csv(table: Path, scene_origin: GeodeticOrigin) -> dict[str, np.nd
     return dict(zip(names, stacked, strict=True))
 
 
+COLMAP_MODEL_FILES = ("cameras", "images", "points3D")
+"""The files of a COLMAP model folder (each `.bin` or `.txt`)."""
+
+
 def read_truth_colmap(model_dir: Path) -> dict[str, np.ndarray]:
     """Image name -> world_from_cam (4, 4) of every posed image of a COLMAP model, in the model's frame."""
     try:
@@ -182,6 +186,11 @@ def match_truth(scene: Scene, truth_by_name: dict[str, np.ndarray], source: Path
 def read_outside_truth(path: Path, scene: Scene) -> tuple[dict[str, np.ndarray], str]:
     """Frame id -> true pose from a poses CSV or a COLMAP model folder, and which kind it was."""
     if path.is_dir():
+        if not any((path / f"{name}{ext}").is_file() for name in COLMAP_MODEL_FILES for ext in (".bin", ".txt")):
+            raise ValueError(
+                f"{path}: neither a synthetic capture ({path / 'ground_truth.json'} not found) nor a COLMAP model "
+                f"({', '.join(COLMAP_MODEL_FILES)} .bin or .txt not found)"
+            )
         return match_truth(scene, read_truth_colmap(path), path), "colmap_model"
     if path.suffix.lower() == ".csv":
         return match_truth(scene, read_truth_csv(path, scene.origin), path), "poses_csv"
