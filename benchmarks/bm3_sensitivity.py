@@ -19,6 +19,8 @@ that a method absorbs by fitting its scene to the wrong camera (the gap). The or
 from __future__ import annotations
 
 import argparse
+import os
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -41,12 +43,17 @@ def _scaled_error(calibrated: Intrinsics, true: Intrinsics, scale: float) -> Int
 
 
 def miscalibrated_scene(scene_dir: Path, folder: Path, scale: float) -> Path:
-    """A copy of the scene at `folder` (its files linked, scene.json rewritten) with the calibration error scaled."""
+    """A copy of the scene at `folder` (its files hard-linked, scene.json rewritten) with the calibration error
+    scaled. Hard links, not symlinks: a scene's files must lie inside its folder (symlinks out are refused)."""
     scene = load_scene(scene_dir)
     folder.mkdir(parents=True)
     for entry in scene_dir.iterdir():
-        if entry.name != "scene.json":
-            (folder / entry.name).symlink_to(entry.resolve())
+        if entry.name == "scene.json":
+            continue
+        if entry.is_dir():
+            shutil.copytree(entry, folder / entry.name, copy_function=os.link)
+        else:
+            os.link(entry, folder / entry.name)
     for trajectory in scene.trajectories:
         sources = trajectory.intrinsics
         sources[IntrinsicsSource.CALIBRATED] = _scaled_error(
