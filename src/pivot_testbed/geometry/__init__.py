@@ -24,6 +24,7 @@ from pivot_testbed.geometry.dji import (
     measured_world_from_cam,
 )
 from pivot_testbed.geometry.errors import (
+    POSE_ERROR_FIELDS,
     PoseErrorArrays,
     Summary,
     heading_azimuth_deg,
@@ -50,6 +51,7 @@ __all__ = [
     "ENU_FROM_NED",
     "FRD_FROM_CAM",
     "OPENGL_FROM_OPENCV_CAM",
+    "POSE_ERROR_FIELDS",
     "UNDISTORT_TOLERANCE",
     "PoseErrorArrays",
     "Similarity",

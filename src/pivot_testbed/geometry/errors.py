@@ -60,6 +60,20 @@ class PoseErrorArrays:
     to [-180, 180); NaN where a heading is undefined (module docstring)."""
 
 
+POSE_ERROR_FIELDS = (
+    "translation_m",
+    "horizontal_m",
+    "vertical_m",
+    "rotation_deg",
+    "tilt_deg",
+    "heading_deg",
+    "yaw_deg",
+    "pitch_deg",
+    "roll_deg",
+)
+"""The fields of `PoseErrorArrays` in the order they are reported (`pivot info`, the viewer)."""
+
+
 def _pose_batch(name: str, poses: NDArray[np.floating[Any]]) -> FloatArray:
     array = np.asarray(poses, dtype=np.float64)
     if array.shape[-2:] != (4, 4) or array.ndim not in (2, 3):

@@ -6,20 +6,8 @@ import statistics
 from collections.abc import Iterable
 from typing import Any
 
+from pivot_testbed.geometry.errors import POSE_ERROR_FIELDS
 from pivot_testbed.scene.model import Frame, Scene
-
-ERROR_FIELDS = (
-    "translation_m",
-    "horizontal_m",
-    "vertical_m",
-    "rotation_deg",
-    "tilt_deg",
-    "heading_deg",
-    "yaw_deg",
-    "pitch_deg",
-    "roll_deg",
-)
-"""The stored pose errors whose medians `pivot info` reports; signed ones as medians of absolute values."""
 
 
 def _rate(registered: int, frames: int) -> float:
@@ -34,7 +22,7 @@ def error_medians(frames: Iterable[Frame]) -> dict[str, Any] | None:
     if not records:
         return None
     out: dict[str, Any] = {"frames": len(records)}
-    for name in ERROR_FIELDS:
+    for name in POSE_ERROR_FIELDS:  # signed ones as medians of absolute values
         values = [abs(v) for r in records if (v := getattr(r, name)) is not None]
         out[name] = statistics.median(values) if values else None
     return out

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from pivot_testbed.geometry.dji import dji_angles_from_rotation
-from pivot_testbed.geometry.errors import pose_errors
+from pivot_testbed.geometry.errors import POSE_ERROR_FIELDS, pose_errors
 from pivot_testbed.scene.enums import IntrinsicsSource, PoseSource
 from pivot_testbed.scene.model import Frame, PoseErrors, Trajectory
 
@@ -461,18 +461,7 @@ def _error_details(frame: Frame) -> dict[str, Any] | None:
     if measured is None or optimized is None:
         return None
     errors = pose_errors(measured.matrix, optimized.matrix)
-    fields = (
-        "translation_m",
-        "horizontal_m",
-        "vertical_m",
-        "rotation_deg",
-        "tilt_deg",
-        "heading_deg",
-        "yaw_deg",
-        "pitch_deg",
-        "roll_deg",
-    )
-    values = {name: float(getattr(errors, name)[0]) for name in fields}
+    values = {name: float(getattr(errors, name)[0]) for name in POSE_ERROR_FIELDS}
     return {
         "reference": PoseSource.OPTIMIZED.value,
         "compared": PoseSource.MEASURED.value,

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from pivot_testbed.geometry.errors import POSE_ERROR_FIELDS
 from pivot_testbed.viewer.tables import SceneRow, TrajectoryRow, format_number
 
 
@@ -92,22 +93,11 @@ def frame_markdown(details: dict[str, Any]) -> str:
         ]
     errors = details["errors"]
     if errors is not None:
-        names = (
-            "translation_m",
-            "horizontal_m",
-            "vertical_m",
-            "rotation_deg",
-            "tilt_deg",
-            "heading_deg",
-            "yaw_deg",
-            "pitch_deg",
-            "roll_deg",
-        )
         lines += [
             "",
             f"**Errors** ({errors['compared']} vs {errors['reference']})",
             "",
-            _table(["error", "value"], [[name, format_number(errors.get(name), 3)] for name in names]),
+            _table(["error", "value"], [[name, format_number(errors.get(name), 3)] for name in POSE_ERROR_FIELDS]),
         ]
     if details["raw"]:
         lines += [
