@@ -42,3 +42,22 @@ def test_frame_panel_lists_tilt_and_heading() -> None:
     assert frame.errors is not None and details["errors"]["tilt_deg"] == frame.errors.tilt_deg
     text = frame_markdown(details)
     assert "tilt_deg" in text and "heading_deg" in text
+
+
+def test_a_position_only_frame_shows_its_position_errors_and_no_rotation_errors() -> None:
+    """A measured pose without attitude (`rotation_unknown`) carries a placeholder rotation: the viewer shows its
+    translation errors and leaves every rotation error empty, in the frame panel and the trajectory table."""
+    scene = example_scene(frames_per_trajectory=6)
+    trajectory = scene.trajectory("orbit_inward_low")
+    for frame in trajectory.frames:
+        frame.poses[PoseSource.MEASURED].rotation_unknown = True
+    frame = next(f for f in trajectory.frames if f.registered)
+    errors = frame_details(frame)["errors"]
+    assert errors["translation_m"] is not None and errors["translation_m"] > 0.0
+    for name in ("rotation_deg", "tilt_deg", "heading_deg", "yaw_deg", "pitch_deg", "roll_deg"):
+        assert errors[name] is None, name
+    poses = trajectory_poses(trajectory)
+    assert np.isnan(poses.rotation_error_deg).all() and np.isfinite(poses.translation_error_m[poses.registered]).all()
+    row = trajectory_row(trajectory, poses)
+    assert row.mean_rotation_error_deg is None and row.mean_tilt_error_deg is None
+    assert row.mean_translation_error_m is not None

@@ -134,6 +134,8 @@ def trajectory_poses(trajectory: Trajectory) -> TrajectoryPoses:
         stored = _stored_errors(frame)
         if stored is not None:
             translation[i], rotation[i] = stored.translation_m, stored.rotation_deg
+        elif any(pose.rotation_unknown for pose in frame.poses.values()):
+            rotation[i] = np.nan  # a position-only pose: its rotation is a placeholder
     return TrajectoryPoses(
         name=trajectory.name,
         frame_ids=tuple(f.id for f in trajectory.frames),
@@ -453,6 +455,10 @@ def _pose_details(frame: Frame) -> dict[str, dict[str, Any]]:
     return details
 
 
+POSITION_ERROR_FIELDS = ("translation_m", "horizontal_m", "vertical_m")
+"""The pose errors a position-only pose (`Pose.rotation_unknown`) still has."""
+
+
 def _error_details(frame: Frame) -> dict[str, Any] | None:
     stored = _stored_errors(frame)
     if stored is not None:
@@ -462,6 +468,8 @@ def _error_details(frame: Frame) -> dict[str, Any] | None:
         return None
     errors = pose_errors(measured.matrix, optimized.matrix)
     values = {name: float(getattr(errors, name)[0]) for name in POSE_ERROR_FIELDS}
+    if measured.rotation_unknown or optimized.rotation_unknown:  # a position-only pose: its rotation is a placeholder
+        values = {name: value if name in POSITION_ERROR_FIELDS else math.nan for name, value in values.items()}
     return {
         "reference": PoseSource.OPTIMIZED.value,
         "compared": PoseSource.MEASURED.value,

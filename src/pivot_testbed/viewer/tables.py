@@ -113,7 +113,8 @@ def _tilt_heading_deg(trajectory: Trajectory) -> tuple[np.ndarray, np.ndarray]:
             heading[i] = np.nan if stored.heading_deg is None else abs(stored.heading_deg)
             continue
         measured, optimized = frame.pose(PoseSource.MEASURED), frame.pose(PoseSource.OPTIMIZED)
-        if measured is not None and optimized is not None:
+        position_only = measured is not None and measured.rotation_unknown
+        if measured is not None and optimized is not None and not position_only:
             errors = pose_errors(measured.matrix, optimized.matrix)
             tilt[i], heading[i] = errors.tilt_deg[0], abs(errors.heading_deg[0])
     return tilt, heading
