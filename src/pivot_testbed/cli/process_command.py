@@ -128,6 +128,14 @@ def process(
     min_scene_registration: Annotated[
         float, typer.Option(help="Share of the scene's frames that must register, else a warning.", min=0.0, max=1.0)
     ] = 0.9,
+    retry_registration: Annotated[
+        bool,
+        typer.Option(
+            help="A trajectory under --min-trajectory-registration makes SfM run once more with denser matching "
+            "(2x sequential overlap, 3x spatial neighbours within 2x the distance) and twice the features; the "
+            "attempt that registered more frames is kept and the retry recorded in the scene's provenance."
+        ),
+    ] = True,
     attach_ground_truth: Annotated[
         bool,
         typer.Option(
@@ -156,6 +164,7 @@ def process(
         drop_outliers=drop_outliers,
         min_trajectory_registration=min_trajectory_registration,
         min_scene_registration=min_scene_registration,
+        retry_registration=retry_registration,
     )
     with show_progress(console) as shown:
 

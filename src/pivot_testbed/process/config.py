@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -10,6 +10,8 @@ from pivot_testbed.scene.enums import YawSource
 from pivot_testbed.sfm.georegister import GeoRegistrationOptions
 from pivot_testbed.sfm.mapping import MappingOptions
 from pivot_testbed.sfm.matching import MatchingOptions, MatchingPlan
+
+DEFAULT_MAX_NUM_FEATURES = 8192
 
 
 @dataclass(frozen=True)
@@ -26,7 +28,7 @@ class ProcessConfig:
     """Cap on kept video frames per trajectory, evenly spaced (None: no cap)."""
     max_image_size: int = 1600
     """Longest image side COLMAP extracts features at (pixels)."""
-    max_num_features: int = 8192
+    max_num_features: int = DEFAULT_MAX_NUM_FEATURES
     """Most SIFT features kept per image."""
     matching: MatchingPlan = MatchingPlan.SEQUENTIAL_SPATIAL
     matching_options: MatchingOptions = field(default_factory=MatchingOptions)
@@ -50,6 +52,9 @@ class ProcessConfig:
     """A trajectory with a smaller share of its frames registered is a warning (an error with `--strict`)."""
     min_scene_registration: float = 0.9
     """A scene with a smaller share of its frames registered is a warning (an error with `--strict`)."""
+    retry_registration: bool = True
+    """A trajectory under `min_trajectory_registration` makes SfM run once more with `retry_config()`; the
+    attempt that registered more frames is kept (`process.sfm_stage.retry_weak`)."""
     frame_sanity_sigmas: float = 5.0
     """SfM is rejected when the median measured-to-optimized distance exceeds this many GPS sigmas."""
     utc_offset_hours: float = 0.0
@@ -68,6 +73,21 @@ class ProcessConfig:
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must be a share in [0, 1], got {getattr(self, name)!r}")
 
+    def retry_config(self) -> ProcessConfig:
+        """The settings of the retry: twice the sequential overlap, three times the spatial neighbours (at
+        least the default's) within twice the distance, and twice the feature budget (at least the
+        default's)."""
+        neighbours = self.matching_options
+        return replace(
+            self,
+            max_num_features=max(2 * self.max_num_features, DEFAULT_MAX_NUM_FEATURES),
+            matching_options=MatchingOptions(
+                sequential_overlap=2 * neighbours.sequential_overlap,
+                spatial_neighbors=max(3 * neighbours.spatial_neighbors, MatchingOptions().spatial_neighbors),
+                spatial_max_distance=2 * neighbours.spatial_max_distance,
+            ),
+        )
+
     def as_dict(self) -> dict[str, Any]:
         out = asdict(self)
         out["yaw_source"] = self.yaw_source.value
@@ -79,6 +99,8 @@ class ProcessConfig:
             del out["takeoff_height_m"]
         if not self.drop_outliers:  # likewise
             del out["drop_outliers"]
+        if self.retry_registration:  # likewise: the retry runs only where a trajectory did not register
+            del out["retry_registration"]
         for name, default in (("min_trajectory_registration", 0.8), ("min_scene_registration", 0.9)):
             if out[name] == default:  # the same: the defaults of the registration check leave the fingerprint
                 del out[name]

@@ -84,7 +84,7 @@ def _check_registration(scene: Scene, strict: bool) -> list[str]:
     return problems
 
 
-COLMAP_TIMINGS = ("sfm.features", "sfm.matching", "sfm.mapping")
+COLMAP_TIMINGS = tuple(f"sfm.{retry}{step}" for retry in ("", "retry.") for step in ("features", "matching", "mapping"))
 """The sub-timings of the sfm stage spent inside COLMAP (pycolmap calls)."""
 
 

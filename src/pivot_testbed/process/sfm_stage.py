@@ -12,10 +12,11 @@ stage stops rather than store meaningless pose errors.
 from __future__ import annotations
 
 import logging
+import shutil
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -298,6 +299,111 @@ def _combined_points(models: list[PlacedModel]) -> tuple[PointCloud, float, floa
     )
 
 
+@dataclass(frozen=True)
+class Attempt:
+    """One run of features, matching, mapping and placement, in its own folder of `sfm/`."""
+
+    camera_ids: dict[str, int]
+    """COLMAP camera id per trajectory."""
+    mapping: MappingResult
+    models: list[PlacedModel]
+    """The kept models, placed, largest first (`place_models`)."""
+    dropped: dict[int, str]
+
+    def registered(self) -> set[str]:
+        """Image names (as COLMAP knows them) in any kept model."""
+        return {name for model in self.models for name in model.result.world_from_cam}
+
+
+def reconstruct(
+    scene: Scene, scene_dir: Path, work_dir: Path, config: ProcessConfig, timings: SfmTimings, prefix: str = ""
+) -> Attempt:
+    """Features, matching, mapping and placement with `config`, in `work_dir` (database and models); the
+    steps are timed as `prefix + name`."""
+    cameras, images = sfm_inputs(scene)
+    with timings.step(prefix + "features"):
+        camera_ids = build_database(
+            work_dir / "database.db",
+            scene_dir / IMAGES_DIR,
+            cameras,
+            images,
+            config.max_image_size,
+            config.max_num_features,
+        )
+    with timings.step(prefix + "matching"):
+        match(work_dir / "database.db", config.matching, config.matching_options, seed=config.seed)
+    with timings.step(prefix + "mapping"):
+        held = constant_cameras(
+            config.mapping.refine_intrinsics, {camera_ids[camera.key]: camera.intrinsics for camera in cameras}
+        )
+        mapping = map_incremental(
+            work_dir / "database.db",
+            scene_dir / IMAGES_DIR,
+            work_dir / "models",
+            seed=config.seed,
+            options=config.mapping,
+            constant_camera_ids=held,
+        )
+    with timings.step(prefix + "georegistration"):
+        models, dropped = place_models(scene, mapping, config)
+    return Attempt(camera_ids, mapping, models, dropped)
+
+
+def weak_trajectories(scene: Scene, registered: set[str], min_share: float) -> list[str]:
+    """The trajectories with a smaller share than `min_share` of their frames among `registered`."""
+    return [
+        trajectory.name
+        for trajectory in scene.trajectories
+        if trajectory.frames
+        and sum(_image_name(f.image) in registered for f in trajectory.frames) / len(trajectory.frames) < min_share
+    ]
+
+
+RETRY_DIR = "retry"
+"""The retry's database and models, inside `sfm/`."""
+
+
+def retry_weak(
+    scene: Scene, scene_dir: Path, config: ProcessConfig, first: Attempt, timings: SfmTimings
+) -> tuple[Attempt, dict[str, Any] | None]:
+    """The retry policy: when a trajectory registered under `config.min_trajectory_registration`, SfM runs once
+    more from the features on with `config.retry_config()` (denser matching within and across trajectories, a
+    larger feature budget), and the attempt that registered more frames is kept. Returns the kept attempt and
+    the retry's record (None when no retry ran)."""
+    weak = weak_trajectories(scene, first.registered(), config.min_trajectory_registration)
+    if not weak or not config.retry_registration:
+        return first, None
+    denser = config.retry_config()
+    record: dict[str, Any] = {
+        "trajectories": weak,
+        "max_num_features": denser.max_num_features,
+        "matching_options": asdict(denser.matching_options),
+        "registered_before": len(first.registered()),
+    }
+    work_dir = scene_dir / SFM_DIR / RETRY_DIR
+    shutil.rmtree(work_dir, ignore_errors=True)
+    log.warning(
+        "trajectories under %.0f%% registered (%s): SfM again with %d features and %s",
+        100 * config.min_trajectory_registration,
+        ", ".join(weak),
+        denser.max_num_features,
+        denser.matching_options,
+    )
+    try:
+        second = reconstruct(scene, scene_dir, work_dir, denser, timings, prefix="retry.")
+    except ValueError as error:  # its largest model out of the frame: the first attempt stands
+        record.update(registered_after=0, kept=False, error=str(error))
+        return first, record
+    record.update(registered_after=len(second.registered()), kept=len(second.registered()) > len(first.registered()))
+    log.warning(
+        "retry: %d -> %d frames registered, %s",
+        record["registered_before"],
+        record["registered_after"],
+        "kept" if record["kept"] else "first attempt kept",
+    )
+    return (second if record["kept"] else first), record
+
+
 def run_sfm_stage(
     scene: Scene, scene_dir: Path, config: ProcessConfig, on_step: Callable[[str], None] | None = None
 ) -> tuple[Scene, SfmTimings]:
@@ -307,36 +413,13 @@ def run_sfm_stage(
     measured poses, so a trajectory that COLMAP could not connect to the rest still gets optimized poses. A
     frame in several models (COLMAP lets them overlap a little) takes its pose from the largest; a
     trajectory's optimized intrinsics come from the model holding most of its frames. Each frame records
-    its model (`Frame.sfm_model`).
+    its model (`Frame.sfm_model`). A trajectory still under its registration share gets one retry
+    (`retry_weak`).
     """
-    sfm_dir = scene_dir / SFM_DIR
-    cameras, images = sfm_inputs(scene)
     timings = SfmTimings(on_step=on_step)
-    with timings.step("features"):
-        camera_ids = build_database(
-            sfm_dir / "database.db",
-            scene_dir / IMAGES_DIR,
-            cameras,
-            images,
-            config.max_image_size,
-            config.max_num_features,
-        )
-    with timings.step("matching"):
-        match(sfm_dir / "database.db", config.matching, config.matching_options, seed=config.seed)
-    with timings.step("mapping"):
-        held = constant_cameras(
-            config.mapping.refine_intrinsics, {camera_ids[camera.key]: camera.intrinsics for camera in cameras}
-        )
-        mapping = map_incremental(
-            sfm_dir / "database.db",
-            scene_dir / IMAGES_DIR,
-            sfm_dir / "models",
-            seed=config.seed,
-            options=config.mapping,
-            constant_camera_ids=held,
-        )
-    with timings.step("georegistration"):
-        models, dropped = place_models(scene, mapping, config)
+    first = reconstruct(scene, scene_dir, scene_dir / SFM_DIR, config, timings)
+    attempt, retry = retry_weak(scene, scene_dir, config, first, timings)
+    camera_ids, mapping, models, dropped = attempt.camera_ids, attempt.mapping, attempt.models, attempt.dropped
 
     out = scene.model_copy(deep=True)
     for trajectory in out.trajectories:
@@ -381,4 +464,6 @@ def run_sfm_stage(
             if m.attitude_check is not None and "warning" in m.attitude_check
         ],
     }
+    if retry is not None:
+        out.provenance["sfm"]["retry"] = retry
     return Scene.model_validate(out.model_dump()), timings
