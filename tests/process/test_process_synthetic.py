@@ -35,6 +35,12 @@ def test_tiny_capture_processes_and_registers(tiny_scene: Path, tiny_dir: Path, 
     result = CliRunner().invoke(app, ["info", str(tiny_scene), "--json", "--ground-truth", str(tiny_dir)])
     assert result.exit_code == 0, result.output
     accuracy = json.loads(result.stdout)["accuracy"]
+    calibrations = {(t["calibration_source"], t["calibration_file"]) for t in json.loads(result.stdout)["trajectories"]}
+    assert calibrations == {
+        ("file", "video_camera_16_9_calibration.json"),
+        ("file", "video_camera_16_9_WFOV_calibration.json"),
+        ("file", "images_camera_16_9_calibration.json"),
+    }
     measured, optimized = accuracy["measured"], accuracy["optimized"]
     # GPS noise of the model (1.5 m horizontal, 2.5 m vertical) shows in the measured poses...
     assert 1.0 < measured["translation_median_m"] < 6.0

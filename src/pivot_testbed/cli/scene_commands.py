@@ -46,7 +46,18 @@ def info(
         typer.echo(jsonio.dumps(summary, f"info --json of {scene_path}", indent=2))
         return
     table = Table(title=f"scene {summary['name']!r}: {summary['frames']} frames", title_justify="left")
-    for column in ("trajectory", "motion", "direction", "frames", "registered", "rate", "poses", "intrinsics"):
+    columns = (
+        "trajectory",
+        "motion",
+        "direction",
+        "frames",
+        "registered",
+        "rate",
+        "poses",
+        "intrinsics",
+        "calibration",
+    )
+    for column in columns:
         table.add_column(column, justify="right" if column in {"frames", "registered", "rate"} else "left")
     for row in summary["trajectories"]:
         table.add_row(
@@ -58,6 +69,7 @@ def info(
             f"{row['registration_rate']:.0%}",
             ",".join(row["pose_sources"]),
             ",".join(row["intrinsics_sources"]),
+            row["calibration_file"] or row["calibration_source"] or "-",
         )
     console.print(table)
     stats = summary["stats"]

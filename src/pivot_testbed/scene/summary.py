@@ -45,6 +45,8 @@ def scene_summary(scene: Scene) -> dict[str, Any]:
                 "registration_rate": _rate(registered, len(trajectory.frames)),
                 "pose_sources": sources,
                 "intrinsics_sources": sorted(s.value for s in trajectory.intrinsics),
+                "calibration_source": None if trajectory.camera is None else trajectory.camera.calibration_source.value,
+                "calibration_file": None if trajectory.camera is None else trajectory.camera.calibration_file,
                 "sfm_models": sorted({f.sfm_model for f in trajectory.frames if f.sfm_model is not None}),
                 "error_medians": error_medians(trajectory.frames),
             }
