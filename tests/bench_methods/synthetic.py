@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 from PIL import Image
 from scipy.spatial.transform import Rotation
 
+from pivot_testbed.documents import dump_document
 from pivot_testbed.export.colmap import write_colmap_model
 from pivot_testbed.export.condition import ExportCondition
 from pivot_testbed.export.eval_cameras import eval_cameras_document
@@ -116,7 +117,9 @@ def write_export(
     write_colmap_model(out / COLMAP_MODEL, exported, None)
     condition = ExportCondition.parse("MM" if perturb else "TT", IntrinsicsSource.TRUE.value, eval_poses="TT")
     header = {"scene": "synthetic", "condition": condition.as_dict()}
-    (out / EVAL_CAMERAS).write_text(json.dumps(eval_cameras_document(exported, (), header), indent=1))
+    (out / EVAL_CAMERAS).write_text(
+        dump_document(eval_cameras_document(exported, (), "synthetic", header["condition"]), EVAL_CAMERAS)
+    )
     manifest = {"schema_version": 1, "kind": "pivot-export", "format": "colmap", **header}
     (out / MANIFEST).write_text(json.dumps(manifest, indent=1))
     return out

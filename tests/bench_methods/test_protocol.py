@@ -40,12 +40,12 @@ def valid_document(example_export: Path) -> dict[str, Any]:
 
 
 def test_missing_file_names_the_file(tmp_path: Path) -> None:
-    with pytest.raises(EvalCamerasError, match=r"eval_cameras\.json: evaluation cameras not found"):
+    with pytest.raises(EvalCamerasError, match=r"eval_cameras\.json: 1 problem:\n  evaluation cameras not found"):
         read_eval_cameras(tmp_path)
 
 
 def test_invalid_json_names_the_file(tmp_path: Path) -> None:
-    with pytest.raises(EvalCamerasError, match=r"eval_cameras\.json: not valid JSON"):
+    with pytest.raises(EvalCamerasError, match=r"eval_cameras\.json: 1 problem:\n  not valid JSON"):
         read_eval_cameras(_write(tmp_path, "{"))
 
 
@@ -58,18 +58,39 @@ def _broken(document: dict[str, Any], change: Any) -> dict[str, Any]:
 @pytest.mark.parametrize(
     ("change", "message"),
     [
-        (lambda c: c.pop("world_from_cam"), r"cameras\[1\] \(.+\): missing field 'world_from_cam'"),
-        (lambda c: c["intrinsics"].pop("params"), r"cameras\[1\] \(.+\)\.intrinsics: missing field 'params'"),
-        (lambda c: c.update(world_from_cam=c["world_from_cam"][:3]), r"world_from_cam: expected a 4x4 matrix"),
-        (lambda c: c.update(world_from_cam=[[2, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]), "rotation"),
-        (lambda c: c["world_from_cam"][3].__setitem__(0, 0.5), r"last row must be \[0, 0, 0, 1\]"),
-        (lambda c: c["world_from_cam"][0].__setitem__(3, "x"), "4x4 matrix of numbers"),
-        (lambda c: c["intrinsics"].update(model="BROWN"), r"intrinsics: model"),
-        (lambda c: c["intrinsics"]["params"].pop(), r"intrinsics: .*takes 8 params"),
-        (lambda c: c.update(role="train"), r"role: expected one of seen, unseen"),
-        (lambda c: c.update(id="../escape/1"), r"id: expected '<trajectory>/<index>'"),
-        (lambda c: c.update(trajectory="other"), r"trajectory: 'other' does not match the id"),
-        (lambda c: c.update(image="/etc/passwd"), "must be a path inside the export folder"),
+        (lambda c: c.pop("world_from_cam"), r"\$\.cameras\[1\]\.world_from_cam \(camera '.+'\): Field required"),
+        (
+            lambda c: c["intrinsics"].pop("params"),
+            r"\$\.cameras\[1\]\.intrinsics\.params \(camera '.+'\): Field required",
+        ),
+        (
+            lambda c: c.update(world_from_cam=c["world_from_cam"][:3]),
+            r"\$\.cameras\[1\]\.world_from_cam .*: expected a 4x4 matrix",
+        ),
+        (
+            lambda c: c.update(world_from_cam=[[2, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]),
+            r"\$\.cameras\[1\]\.world_from_cam .*: rotation is not orthonormal",
+        ),
+        (
+            lambda c: c["world_from_cam"][3].__setitem__(0, 0.5),
+            r"\$\.cameras\[1\]\.world_from_cam .*: last row must be \[0, 0, 0, 1\]",
+        ),
+        (
+            lambda c: c["world_from_cam"][0].__setitem__(3, "x"),
+            r"\$\.cameras\[1\]\.world_from_cam\[0\]\[3\] .*: Input should be a valid number",
+        ),
+        (lambda c: c["intrinsics"].update(model="BROWN"), r"\$\.cameras\[1\]\.intrinsics\.model .*\(got 'BROWN'\)"),
+        (lambda c: c["intrinsics"]["params"].pop(), r"\$\.cameras\[1\]\.intrinsics .*: OPENCV takes 8 params"),
+        (
+            lambda c: c.update(role="train"),
+            r"\$\.cameras\[1\]\.role .*: Input should be 'seen' or 'unseen' \(got 'train'\)",
+        ),
+        (lambda c: c.update(id="../escape/1"), r"\$\.cameras\[1\]\.id .*: expected '<trajectory>/<index>'"),
+        (lambda c: c.update(trajectory="other"), r"\$\.cameras\[1\]\.trajectory .*: 'other' does not match the id"),
+        (
+            lambda c: c.update(image="/etc/passwd"),
+            r"\$\.cameras\[1\]\.image .*: must be a path inside the export folder",
+        ),
     ],
 )
 def test_a_broken_camera_is_refused_with_its_field(
@@ -87,7 +108,7 @@ def test_a_repeated_id_is_refused(tmp_path: Path, valid_document: dict[str, Any]
 
 
 def test_cameras_must_be_a_list(tmp_path: Path) -> None:
-    with pytest.raises(EvalCamerasError, match="'cameras' must be a list"):
+    with pytest.raises(EvalCamerasError, match=r"\$\.cameras: Input should be a valid list"):
         read_eval_cameras(_write(tmp_path, {"schema_version": 1, "cameras": {}}))
-    with pytest.raises(EvalCamerasError, match="missing field 'cameras'"):
+    with pytest.raises(EvalCamerasError, match=r"\$\.cameras: Field required"):
         read_eval_cameras(_write(tmp_path, {"schema_version": 1}))

@@ -235,7 +235,9 @@ def test_an_evaluation_image_that_links_out_of_the_export_is_refused(
     export = _export(pristine_scene, tmp_path / "export")
     camera = json.loads((export / EVAL_CAMERAS).read_text())["cameras"][0]
     _replace_with_link(export / camera["image"], outside_file)
-    with pytest.raises(EvalCamerasError, match=r"eval_cameras.json: cameras\[0\].*\.image: .* outside the folder"):
+    with pytest.raises(
+        EvalCamerasError, match=r"eval_cameras.json: 1 problem:\n  \$\.cameras\[0\]\.image .*: .* outside the folder"
+    ):
         read_eval_cameras(export)
 
 

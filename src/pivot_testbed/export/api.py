@@ -16,7 +16,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from pydantic import BaseModel
+
 from pivot_testbed import jsonio
+from pivot_testbed.documents import dump_document
 from pivot_testbed.export.colmap import write_colmap_model
 from pivot_testbed.export.condition import ExportFormat, ExportOptions
 from pivot_testbed.export.eval_cameras import eval_cameras_document
@@ -156,6 +159,10 @@ def _dump(path: Path, document: dict[str, Any]) -> None:
     path.write_text(jsonio.dumps(document, f"{path.name} of the export", indent=1) + "\n", encoding="utf-8")
 
 
+def _dump_model(path: Path, document: BaseModel) -> None:
+    path.write_text(dump_document(document, f"{path.name} of the export", indent=1), encoding="utf-8")
+
+
 def export_scene(
     scene_path: str | Path,
     out: str | Path,
@@ -190,7 +197,6 @@ def export_scene(
     images = frame_image_paths(scene, scene_dir, (p.frame for p in plan.exported))
     frames, undistortions = _exported_frames(plan, normalization, undistort, images)
     points = _points(scene, scene_dir, normalization, refit)
-    header = {"scene": scene.name, "condition": options.condition.as_dict()}
     with staged_folder(out, overwrite) as staging:
         placements = _write_images(staging, frames, undistortions, images, options.downscales)
         files = {"images": IMAGES, "eval_cameras": EVAL_CAMERAS, "manifest": MANIFEST}
@@ -215,7 +221,10 @@ def export_scene(
                     "count": len(points),
                     "file": f"{COLMAP_MODEL}/points3D.bin",
                 }
-        _dump(staging / EVAL_CAMERAS, eval_cameras_document(frames, options.downscales, header))
+        _dump_model(
+            staging / EVAL_CAMERAS,
+            eval_cameras_document(frames, options.downscales, scene.name, options.condition.as_dict()),
+        )
         manifest = manifest_document(
             scene=SceneReference(scene.name, hashlib.sha256(file.read_bytes()).hexdigest(), str(scene_dir.resolve())),
             options=options,
@@ -229,5 +238,7 @@ def export_scene(
             files=files,
             pose_refit=None if refit is None else refit.record(),
         )
-        _dump(staging / MANIFEST, manifest)
-    return ExportResult(out, plan, normalization, origin, camera_models, tuple(frames), manifest)
+        _dump_model(staging / MANIFEST, manifest)
+    return ExportResult(
+        out, plan, normalization, origin, camera_models, tuple(frames), manifest.model_dump(mode="json")
+    )

@@ -8,16 +8,31 @@ and the ground-truth image: the captured image, the same pixels in every conditi
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
-from typing import Any
+from pathlib import PurePosixPath
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from pivot_testbed.export.images import downscaled_intrinsics
 from pivot_testbed.export.layout import ExportedFrame, downscaled_path
 from pivot_testbed.export.normalization import DEFINITION
 from pivot_testbed.geometry.frames import opengl_from_opencv_pose
-from pivot_testbed.scene.model import Intrinsics
+from pivot_testbed.scene.enums import CameraModel, IntrinsicsSource, PoseSource
+from pivot_testbed.scene.model import Intrinsics, check_rotation
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION: Literal[1] = 1
 COMPARISON = (
     "Render every camera with its pose, at its intrinsics (the COLMAP model including its distortion) and its "
     "width x height, and compare the rendering pixel-to-pixel with the captured image at `image`. Ground-truth "
@@ -33,46 +48,207 @@ AXES = {
 }
 
 
-def intrinsics_record(intrinsics: Intrinsics) -> dict[str, Any]:
-    return {
-        "model": intrinsics.model.value,
-        "params": list(intrinsics.params),
-        "width": intrinsics.width,
-        "height": intrinsics.height,
-        "source": intrinsics.source.value,
-    }
+Role = Literal["seen", "unseen"]
+"""Evaluation roles: held out of a training trajectory, or from a trajectory that does not train."""
+CAMERA_ID_PATTERN = r"^(?P<trajectory>[A-Za-z0-9_.-]+)/\d+$"
+"""`<trajectory>/<index>`: safe as a relative render path (no `..`, no absolute path)."""
+
+
+class _Record(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+def _rigid(rows: list[list[float]]) -> list[list[float]]:
+    """A rigid (4, 4) camera-to-world matrix, or a ValueError saying what is wrong with it."""
+    matrix = np.asarray(rows, dtype=np.float64)
+    if matrix.shape != (4, 4):
+        raise ValueError(f"expected a 4x4 matrix, got shape {matrix.shape}")
+    if not np.all(np.isfinite(matrix)):
+        raise ValueError("matrix has a non-finite entry")
+    if not np.allclose(matrix[3], [0.0, 0.0, 0.0, 1.0], atol=1e-9):
+        raise ValueError(f"last row must be [0, 0, 0, 1], got {matrix[3].tolist()}")
+    check_rotation(matrix[:3, :3])
+    return rows
+
+
+RigidPose = Annotated[list[list[float]], AfterValidator(_rigid)]
+"""A 4x4 camera-to-world matrix (rows), rotation orthonormal, last row [0, 0, 0, 1]."""
+
+
+def _checked_intrinsics(record: Any) -> None:
+    """The parameter count and focal lengths, as `scene.model.Intrinsics` checks them."""
+    try:
+        Intrinsics(
+            model=record.model, params=record.params, width=record.width, height=record.height, source=record.source
+        )
+    except ValidationError as error:
+        raise ValueError("; ".join(e["msg"].removeprefix("Value error, ") for e in error.errors())) from None
+
+
+class CameraIntrinsics(_Record):
+    """A camera's intrinsics: COLMAP model and parameters (distortion included), image size, source."""
+
+    model: CameraModel
+    params: list[float]
+    width: int = Field(gt=0)
+    height: int = Field(gt=0)
+    source: IntrinsicsSource
+
+    @model_validator(mode="after")
+    def _consistent(self) -> CameraIntrinsics:
+        _checked_intrinsics(self)
+        return self
+
+    @classmethod
+    def of(cls, intrinsics: Intrinsics) -> CameraIntrinsics:
+        return cls(
+            model=intrinsics.model,
+            params=list(intrinsics.params),
+            width=intrinsics.width,
+            height=intrinsics.height,
+            source=intrinsics.source,
+        )
+
+    def as_intrinsics(self) -> Intrinsics:
+        return Intrinsics(
+            model=self.model, params=self.params, width=self.width, height=self.height, source=self.source
+        )
+
+
+class DownscaledCamera(_Record):
+    """The captured image reduced by n (`downscaled[n]`) and the intrinsics that go with it."""
+
+    image: str
+    model: CameraModel
+    params: list[float]
+    width: int = Field(gt=0)
+    height: int = Field(gt=0)
+    source: IntrinsicsSource
+
+    @model_validator(mode="after")
+    def _consistent(self) -> DownscaledCamera:
+        _checked_intrinsics(self)
+        return self
+
+
+class PoseSources(_Record):
+    """Which pose source gave the camera's translation and which its rotation."""
+
+    translation: PoseSource
+    rotation: PoseSource
+
+
+class EvalCameraRecord(_Record):
+    """One evaluation camera: render it at `intrinsics` from its pose, compare with `image`."""
+
+    id: str
+    """Frame id `<trajectory>/<index>`; a method writes its render to `<id>.png`."""
+    trajectory: str
+    role: Role
+    image: str
+    """The captured image, relative to the export folder (POSIX)."""
+    intrinsics: CameraIntrinsics
+    world_from_cam: RigidPose
+    """Camera-to-world in the export's normalized world, OpenCV camera axes."""
+    transform_matrix: RigidPose
+    """The same pose with OpenGL camera axes (nerfstudio's `transform_matrix`)."""
+    pose_sources: PoseSources
+    fell_back: bool
+    downscaled: dict[str, DownscaledCamera]
+
+    @field_validator("id")
+    @classmethod
+    def _relative_id(cls, value: str) -> str:
+        match = re.match(CAMERA_ID_PATTERN, value)
+        if match is None or match["trajectory"] in (".", ".."):
+            raise ValueError("expected '<trajectory>/<index>'")
+        return value
+
+    @field_validator("image")
+    @classmethod
+    def _inside(cls, value: str) -> str:
+        path = PurePosixPath(value)
+        if not value or path.is_absolute() or ".." in path.parts:
+            raise ValueError("must be a path inside the export folder")
+        return value
+
+    @field_validator("trajectory")
+    @classmethod
+    def _trajectory_of_id(cls, value: str, info: ValidationInfo) -> str:
+        camera_id = info.data.get("id")  # absent when the id itself was refused
+        if camera_id is not None and camera_id.rsplit("/", 1)[0] != value:
+            raise ValueError(f"{value!r} does not match the id {camera_id!r}")
+        return value
+
+
+class EvalCamerasDocument(_Record):
+    """`eval_cameras.json`: the cameras every method renders and is scored on (see the module docstring)."""
+
+    schema_version: Literal[1]
+    scene: str
+    condition: dict[str, Any]
+    """The export's condition (`ExportCondition.as_dict`), as in the manifest."""
+    axes: dict[str, str]
+    comparison: str
+    cameras: list[EvalCameraRecord]
+
+    @field_validator("cameras")
+    @classmethod
+    def _unique_ids(cls, cameras: list[EvalCameraRecord]) -> list[EvalCameraRecord]:
+        first: dict[str, int] = {}
+        for index, camera in enumerate(cameras):
+            if camera.id in first:
+                raise ValueError(f"id {camera.id!r} appears twice (cameras[{first[camera.id]}] and cameras[{index}])")
+            first[camera.id] = index
+        return cameras
+
+
+def camera_named(document: Any, loc: tuple[int | str, ...]) -> str:
+    """` (camera 'x/0003')` for a location inside a camera record, else '' (for `read_document`)."""
+    try:
+        if loc[:1] == ("cameras",) and isinstance(loc[1], int):
+            camera_id = document["cameras"][loc[1]]["id"]
+            if isinstance(camera_id, str):
+                return f" (camera {camera_id!r})"
+    except (IndexError, KeyError, TypeError):
+        pass
+    return ""
 
 
 def eval_cameras_document(
-    frames: Sequence[ExportedFrame], downscales: Sequence[int], header: dict[str, Any]
-) -> dict[str, Any]:
-    """The document for the evaluation frames among `frames`; `header` adds the scene and condition."""
+    frames: Sequence[ExportedFrame], downscales: Sequence[int], scene: str, condition: dict[str, Any]
+) -> EvalCamerasDocument:
+    """The document for the evaluation frames among `frames`, of the export of `scene` under `condition`."""
     cameras = []
     for frame in frames:
         if not frame.split.is_eval:
             continue
         assert frame.captured_image is not None  # evaluation frames always keep their capture
         cameras.append(
-            {
-                "id": frame.id,
-                "trajectory": frame.trajectory,
-                "role": frame.split.value,
-                "image": frame.captured_image,
-                "intrinsics": intrinsics_record(frame.intrinsics),
-                "world_from_cam": frame.export_from_cam.tolist(),
-                "transform_matrix": opengl_from_opencv_pose(frame.export_from_cam).tolist(),
-                "pose_sources": {
-                    "translation": frame.translation_source.value,
-                    "rotation": frame.rotation_source.value,
-                },
-                "fell_back": frame.fell_back,
-                "downscaled": {
-                    str(n): {
-                        "image": downscaled_path(frame.captured_image, n),
-                        **intrinsics_record(downscaled_intrinsics(frame.intrinsics, n)),
-                    }
+            EvalCameraRecord(
+                id=frame.id,
+                trajectory=frame.trajectory,
+                role=frame.split.value,
+                image=frame.captured_image,
+                intrinsics=CameraIntrinsics.of(frame.intrinsics),
+                world_from_cam=frame.export_from_cam.tolist(),
+                transform_matrix=opengl_from_opencv_pose(frame.export_from_cam).tolist(),
+                pose_sources=PoseSources(translation=frame.translation_source, rotation=frame.rotation_source),
+                fell_back=frame.fell_back,
+                downscaled={
+                    str(n): DownscaledCamera(
+                        image=downscaled_path(frame.captured_image, n),
+                        **CameraIntrinsics.of(downscaled_intrinsics(frame.intrinsics, n)).model_dump(),
+                    )
                     for n in downscales
                 },
-            }
+            )
         )
-    return {"schema_version": SCHEMA_VERSION, **header, "axes": AXES, "comparison": COMPARISON, "cameras": cameras}
+    return EvalCamerasDocument(
+        schema_version=SCHEMA_VERSION,
+        scene=scene,
+        condition=condition,
+        axes=AXES,
+        comparison=COMPARISON,
+        cameras=cameras,
+    )

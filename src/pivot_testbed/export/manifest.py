@@ -12,17 +12,20 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, SerializationInfo, SerializerFunctionWrapHandler, model_serializer
 
 from pivot_testbed import __version__
 from pivot_testbed.export.condition import ExportFormat, ExportOptions
-from pivot_testbed.export.eval_cameras import COMPARISON
+from pivot_testbed.export.eval_cameras import COMPARISON, PoseSources
 from pivot_testbed.export.layout import ExportedFrame
 from pivot_testbed.export.nerfstudio import NERFSTUDIO_FLAGS, CameraModelPlan
 from pivot_testbed.export.normalization import Normalization
 from pivot_testbed.export.split import FrameSplit, SplitPlan
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION: Literal[1] = 1
+KIND: Literal["pivot-export"] = "pivot-export"
 
 
 @dataclass(frozen=True)
@@ -33,30 +36,133 @@ class SceneReference:
     """The scene folder as resolved when exporting."""
 
 
-def frame_records(plan: SplitPlan, exported: Mapping[str, ExportedFrame]) -> list[dict[str, Any]]:
+class _Record(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class PackageRecord(_Record):
+    name: str
+    version: str
+
+
+class SceneRecord(_Record):
+    """The scene exported: its name, the SHA-256 of its `scene.json` and its folder as resolved when exporting."""
+
+    name: str
+    scene_json_sha256: str
+    path: str
+
+
+class SplitRecord(_Record):
+    holdout: dict[str, Any]
+    seed: int
+    max_frames: int | None
+    max_unseen_frames: int | None = None
+    """Absent from exports written before the evaluation budget per unseen trajectory."""
+    drawn_over: str
+
+
+class TrainingIntrinsics(_Record):
+    model: str
+    params: list[float]
+    width: int
+    height: int
+
+
+class EvalIntrinsics(_Record):
+    source: str
+    model: str
+    params: list[float]
+
+
+class PointsRecord(_Record):
+    source: str
+    count: int
+    file: str
+
+
+class FrameRecord(_Record):
+    """One frame of a training or evaluation trajectory: its split, the poses it used, its image files."""
+
+    id: str
+    trajectory: str
+    split: FrameSplit
+    pose_condition: str
+    pose_sources: PoseSources | None
+    fell_back: bool
+    image: str | None
+    """The exported image (relative to the export folder); None for a frame not exported."""
+    captured_image: str | None
+    source_image: str
+    """The frame's image in the scene folder."""
+    camera_model: str | None
+    undistorted: bool
+
+
+class NerfstudioRecord(_Record):
+    dataparser_flags: list[str]
+    note: str
+    camera_models: dict[str, Any] | None
+
+
+class ExportManifest(_Record):
+    """`manifest.json` of an export (see the module docstring); `nerfstudio` only in a nerfstudio export."""
+
+    schema_version: Literal[1]
+    kind: Literal["pivot-export"]
+    package: PackageRecord
+    scene: SceneRecord
+    format: ExportFormat
+    condition: dict[str, Any]
+    """`ExportCondition.as_dict`."""
+    roles: dict[str, Any]
+    split: SplitRecord
+    counts: dict[str, dict[str, Any]]
+    totals: dict[str, Any]
+    normalization: dict[str, Any]
+    intrinsics: dict[str, TrainingIntrinsics]
+    eval_intrinsics: dict[str, EvalIntrinsics] = {}
+    """Absent from exports written before evaluation cameras had intrinsics of their own."""
+    images: dict[str, Any]
+    """`downscales` and how many image files were linked, copied and written."""
+    points: PointsRecord | None
+    comparison: str
+    files: dict[str, str]
+    frames: list[FrameRecord]
+    pose_refit: dict[str, Any] | None = None
+    eval_alignment: dict[str, Any] | None = None
+    nerfstudio: NerfstudioRecord | None = None
+
+    @model_serializer(mode="wrap")
+    def _without_absent_nerfstudio(self, handler: SerializerFunctionWrapHandler, info: SerializationInfo) -> Any:
+        """A COLMAP export's manifest has no `nerfstudio` key (not `null`)."""
+        out = handler(self)
+        if self.nerfstudio is None:
+            out.pop("nerfstudio", None)
+        return out
+
+
+def frame_records(plan: SplitPlan, exported: Mapping[str, ExportedFrame]) -> list[FrameRecord]:
     """One record per frame of the training and evaluation trajectories, in scene order."""
     records = []
     for planned in plan.frames:
         written = exported.get(planned.frame.id)
         records.append(
-            {
-                "id": planned.frame.id,
-                "trajectory": planned.frame.trajectory_name,
-                "split": planned.split.value,
-                "pose_condition": planned.condition.code,
-                "pose_sources": None
+            FrameRecord(
+                id=planned.frame.id,
+                trajectory=planned.frame.trajectory_name,
+                split=planned.split,
+                pose_condition=planned.condition.code,
+                pose_sources=None
                 if planned.pose is None
-                else {
-                    "translation": planned.pose.translation_source.value,
-                    "rotation": planned.pose.rotation_source.value,
-                },
-                "fell_back": planned.fell_back,
-                "image": None if written is None else written.image,
-                "captured_image": None if written is None else written.captured_image,
-                "source_image": planned.frame.image,
-                "camera_model": None if written is None else written.image_intrinsics.model.value,
-                "undistorted": written is not None and written.undistorted,
-            }
+                else PoseSources(translation=planned.pose.translation_source, rotation=planned.pose.rotation_source),
+                fell_back=planned.fell_back,
+                image=None if written is None else written.image,
+                captured_image=None if written is None else written.captured_image,
+                source_image=planned.frame.image,
+                camera_model=None if written is None else written.image_intrinsics.model.value,
+                undistorted=written is not None and written.undistorted,
+            )
         )
     return records
 
@@ -74,50 +180,51 @@ def manifest_document(
     camera_models: CameraModelPlan | None,
     files: Mapping[str, str],
     pose_refit: Mapping[str, Any] | None = None,
-) -> dict[str, Any]:
+) -> ExportManifest:
     """Assemble the manifest; `images` counts how the image files were placed (linked, copied, written)."""
     counts = plan.counts()
     totals = {key: sum(getattr(c, key) for c in counts.values()) for key in ("frames", "fallback")}
     totals.update({split.value: sum(getattr(c, split.value) for c in counts.values()) for split in FrameSplit})
     roles = options.roles
-    document: dict[str, Any] = {
-        "schema_version": SCHEMA_VERSION,
-        "kind": "pivot-export",
-        "package": {"name": "pivot-testbed", "version": __version__},
-        "scene": {"name": scene.name, "scene_json_sha256": scene.scene_json_sha256, "path": scene.path},
-        "format": options.format.value,
-        "condition": options.condition.as_dict(),
-        "roles": plan.roles.as_dict(),
-        "split": {
-            "holdout": roles.holdout.as_dict(),
-            "seed": roles.seed,
-            "max_frames": roles.max_frames,
-            "max_unseen_frames": roles.max_unseen_frames,
-            "drawn_over": "the frames usable under the condition (after max_frames)",
-        },
-        "counts": {name: c.as_dict() for name, c in counts.items()},
-        "totals": totals,
-        "normalization": {**normalization.as_dict(), "origin": normalization_origin},
-        "intrinsics": {
-            name: {"model": i.model.value, "params": list(i.params), "width": i.width, "height": i.height}
+    nerfstudio = None
+    if options.format is ExportFormat.NERFSTUDIO:
+        nerfstudio = NerfstudioRecord(
+            dataparser_flags=list(NERFSTUDIO_FLAGS),
+            note="poses are already normalized; switch the dataparser's own orientation, centring and scaling off",
+            camera_models=None if camera_models is None else camera_models.as_dict(),
+        )
+    return ExportManifest(
+        schema_version=SCHEMA_VERSION,
+        kind=KIND,
+        package=PackageRecord(name="pivot-testbed", version=__version__),
+        scene=SceneRecord(name=scene.name, scene_json_sha256=scene.scene_json_sha256, path=scene.path),
+        format=options.format,
+        condition=options.condition.as_dict(),
+        roles=plan.roles.as_dict(),
+        split=SplitRecord(
+            holdout=roles.holdout.as_dict(),
+            seed=roles.seed,
+            max_frames=roles.max_frames,
+            max_unseen_frames=roles.max_unseen_frames,
+            drawn_over="the frames usable under the condition (after max_frames)",
+        ),
+        counts={name: c.as_dict() for name, c in counts.items()},
+        totals=totals,
+        normalization={**normalization.as_dict(), "origin": normalization_origin},
+        intrinsics={
+            name: TrainingIntrinsics(model=i.model.value, params=list(i.params), width=i.width, height=i.height)
             for name, i in plan.intrinsics.items()
         },
-        "eval_intrinsics": {
-            name: {"source": i.source.value, "model": i.model.value, "params": list(i.params)}
+        eval_intrinsics={
+            name: EvalIntrinsics(source=i.source.value, model=i.model.value, params=list(i.params))
             for name, i in plan.eval_intrinsics.items()
         },
-        "images": {"downscales": list(options.downscales), **images},
-        "points": points,
-        "comparison": COMPARISON,
-        "files": dict(files),
-        "frames": frame_records(plan, {f.id: f for f in frames}),
-        "pose_refit": None if pose_refit is None else dict(pose_refit),
-        "eval_alignment": None if plan.eval_alignment is None else plan.eval_alignment.as_dict(),
-    }
-    if options.format is ExportFormat.NERFSTUDIO:
-        document["nerfstudio"] = {
-            "dataparser_flags": list(NERFSTUDIO_FLAGS),
-            "note": "poses are already normalized; switch the dataparser's own orientation, centring and scaling off",
-            "camera_models": None if camera_models is None else camera_models.as_dict(),
-        }
-    return document
+        images={"downscales": list(options.downscales), **images},
+        points=None if points is None else PointsRecord.model_validate(dict(points)),
+        comparison=COMPARISON,
+        files=dict(files),
+        frames=frame_records(plan, {f.id: f for f in frames}),
+        pose_refit=None if pose_refit is None else dict(pose_refit),
+        eval_alignment=None if plan.eval_alignment is None else plan.eval_alignment.as_dict(),
+        nerfstudio=nerfstudio,
+    )

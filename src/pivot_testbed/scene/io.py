@@ -12,6 +12,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import ValidationError
 
+from pivot_testbed.documents import DocumentError, validation_problems
 from pivot_testbed.fsutil import atomic_write_text, regular_file, resolve_inside
 from pivot_testbed.geometry.errors import pose_errors
 from pivot_testbed.jsonio import non_finite_path
@@ -20,28 +21,14 @@ from pivot_testbed.scene.model import SCHEMA_VERSION, Frame, Scene
 SCENE_FILE = "scene.json"
 
 
-class SceneFileError(ValueError):
+class SceneFileError(DocumentError):
     """A scene document that cannot be used; `problems` lists each one as `<JSON path>: <message>`."""
-
-    def __init__(self, path: Path, problems: list[str]) -> None:
-        self.path = path
-        self.problems = problems
-        listing = "\n".join(f"  {p}" for p in problems)
-        noun = "problem" if len(problems) == 1 else "problems"
-        super().__init__(f"{path}: {len(problems)} {noun}:\n{listing}")
 
 
 def scene_file(path: str | Path) -> Path:
     """`path` itself if it is a file, else `path/scene.json`."""
     path = Path(path)
     return path / SCENE_FILE if path.is_dir() or path.suffix != ".json" else path
-
-
-def _json_path(loc: tuple[int | str, ...]) -> str:
-    out = "$"
-    for part in loc:
-        out += f"[{part}]" if isinstance(part, int) else f".{part}"
-    return out
 
 
 def _named(document: Any, loc: tuple[int | str, ...]) -> str:
@@ -60,15 +47,7 @@ def _named(document: Any, loc: tuple[int | str, ...]) -> str:
 
 def format_validation_error(error: ValidationError, document: Any = None) -> list[str]:
     """One line per pydantic error: the JSON path (with the trajectory and frame named), message and value."""
-    lines = []
-    for item in error.errors(include_url=False):
-        message = item["msg"].removeprefix("Value error, ")
-        loc = tuple(item["loc"])
-        where = _json_path(loc) + _named(document, loc)
-        value = item.get("input")
-        shown = "" if isinstance(value, dict | list) or value is None else f" (got {value!r})"
-        lines.append(f"{where}: {message}{shown}" if where != "$" else message + shown)
-    return lines
+    return validation_problems(error, document, _named)
 
 
 OLDER_SCHEMA_VERSIONS = (1,)

@@ -8,28 +8,22 @@ sees the same poses and intrinsics.
 
 from __future__ import annotations
 
-import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from io import BytesIO
-from pathlib import Path, PurePosixPath
+from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 from PIL import Image
-from pydantic import ValidationError
 
+from pivot_testbed.documents import DocumentError, read_document
 from pivot_testbed.export.condition import ExportFormat
+from pivot_testbed.export.eval_cameras import EvalCamerasDocument, camera_named
 from pivot_testbed.export.layout import EVAL_CAMERAS
 from pivot_testbed.fsutil import atomic_write_bytes, resolve_inside
-from pivot_testbed.jsonio import JsonFileError, read_json
-from pivot_testbed.scene.model import Intrinsics, check_rotation
-
-ROLES = ("seen", "unseen")
-"""Evaluation roles: held out of a training trajectory, or from a trajectory that does not train."""
-_CAMERA_ID = re.compile(r"^(?P<trajectory>[A-Za-z0-9_.-]+)/\d+$")
-"""`<trajectory>/<index>`: safe as a relative render path (no `..`, no absolute path)."""
+from pivot_testbed.scene.model import Intrinsics
 
 
 @dataclass(frozen=True)
@@ -40,7 +34,7 @@ class EvalCamera:
     """Frame id `<trajectory>/<index>`; the render goes to `<out_dir>/<id>.png`."""
     trajectory: str
     role: str
-    """`seen` or `unseen` (see `ROLES`)."""
+    """`seen` or `unseen` (`export.eval_cameras.Role`)."""
     image: str
     """Ground-truth image, relative to the export folder (POSIX)."""
     intrinsics: Intrinsics
@@ -49,8 +43,8 @@ class EvalCamera:
     """(4, 4) camera-to-world in the export's normalized world, OpenCV camera axes (x right, y down, z forward)."""
 
 
-class EvalCamerasError(ValueError):
-    """`eval_cameras.json` is missing or malformed; the message names the file, the camera and the field."""
+class EvalCamerasError(DocumentError):
+    """`eval_cameras.json` is missing or malformed; the message names the file, the JSON path and the camera."""
 
 
 class Method(Protocol):
@@ -84,107 +78,32 @@ def write_render(out_dir: Path, camera_id: str, image: NDArray[np.uint8]) -> Pat
     return target
 
 
-def _field(record: dict[str, Any], name: str, where: str) -> Any:
-    if name not in record:
-        raise EvalCamerasError(f"{where}: missing field {name!r}")
-    return record[name]
-
-
-def _string(record: dict[str, Any], name: str, where: str) -> str:
-    value = _field(record, name, where)
-    if not isinstance(value, str) or not value:
-        raise EvalCamerasError(f"{where}.{name}: expected a non-empty string, got {value!r}")
-    return value
-
-
-def _pose(value: Any, where: str) -> NDArray[np.float64]:
-    """A rigid (4, 4) camera-to-world matrix, or an error saying what is wrong with it."""
-    try:
-        matrix = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise EvalCamerasError(f"{where}: expected a 4x4 matrix of numbers") from None
-    if matrix.shape != (4, 4):
-        raise EvalCamerasError(f"{where}: expected a 4x4 matrix, got shape {matrix.shape}")
-    if not np.all(np.isfinite(matrix)):
-        raise EvalCamerasError(f"{where}: matrix has a non-finite entry")
-    if not np.allclose(matrix[3], [0.0, 0.0, 0.0, 1.0], atol=1e-9):
-        raise EvalCamerasError(f"{where}: last row must be [0, 0, 0, 1], got {matrix[3].tolist()}")
-    try:
-        check_rotation(matrix[:3, :3])
-    except ValueError as error:
-        raise EvalCamerasError(f"{where}: {error}") from None
-    return matrix
-
-
-def _intrinsics(value: Any, where: str) -> Intrinsics:
-    if not isinstance(value, dict):
-        raise EvalCamerasError(f"{where}: expected an object with model, params, width, height, source")
-    for name in ("model", "params", "width", "height", "source"):
-        _field(value, name, where)
-    try:
-        return Intrinsics.model_validate(value)
-    except ValidationError as error:
-        problems = "; ".join(f"{'.'.join(str(p) for p in e['loc']) or 'value'}: {e['msg']}" for e in error.errors())
-        raise EvalCamerasError(f"{where}: {problems}") from None
-
-
-def _camera(record: Any, where: str) -> EvalCamera:
-    if not isinstance(record, dict):
-        raise EvalCamerasError(f"{where}: expected an object")
-    role = _string(record, "role", where)
-    if role not in ROLES:
-        raise EvalCamerasError(f"{where}.role: expected one of {', '.join(ROLES)}, got {role!r}")
-    camera_id, trajectory = _string(record, "id", where), _string(record, "trajectory", where)
-    match = _CAMERA_ID.match(camera_id)
-    if match is None or match["trajectory"] in (".", ".."):
-        raise EvalCamerasError(f"{where}.id: expected '<trajectory>/<index>', got {camera_id!r}")
-    if match["trajectory"] != trajectory:
-        raise EvalCamerasError(f"{where}.trajectory: {trajectory!r} does not match the id {camera_id!r}")
-    image = _string(record, "image", where)
-    path = PurePosixPath(image)
-    if path.is_absolute() or ".." in path.parts:
-        raise EvalCamerasError(f"{where}.image: {image!r} must be a path inside the export folder")
-    return EvalCamera(
-        id=camera_id,
-        trajectory=trajectory,
-        role=role,
-        image=image,
-        intrinsics=_intrinsics(_field(record, "intrinsics", where), f"{where}.intrinsics"),
-        world_from_cam=_pose(_field(record, "world_from_cam", where), f"{where}.world_from_cam"),
-    )
-
-
 def read_eval_cameras(export_dir: Path) -> list[EvalCamera]:
     """The evaluation cameras of the export in `export_dir`, in file order, validated.
 
-    Raises `EvalCamerasError` (a ValueError) naming the file, the camera (index and id) and the field at
-    the first problem: a missing file, invalid JSON, a missing field, an id that is not
-    `<trajectory>/<index>`, a bad intrinsics record, a pose that is not a rigid 4x4 matrix, or a repeated id.
+    The file is validated with its model (`export.eval_cameras.EvalCamerasDocument`: ids `<trajectory>/<index>`,
+    intrinsics, rigid poses, no repeated id); each ground-truth image must then resolve inside the export.
+    Raises `EvalCamerasError` (a ValueError) naming the file and the JSON path (and camera) of every problem.
     """
     path = Path(export_dir) / EVAL_CAMERAS
     if not path.is_file():
-        raise EvalCamerasError(f"{path}: evaluation cameras not found (is {export_dir} an export folder?)")
-    try:
-        document = read_json(path)
-    except JsonFileError as error:
-        raise EvalCamerasError(str(error)) from None
-    if not isinstance(document, dict):
-        raise EvalCamerasError(f"{path}: expected a JSON object")
-    records = _field(document, "cameras", str(path))
-    if not isinstance(records, list):
-        raise EvalCamerasError(f"{path}: 'cameras' must be a list")
+        raise EvalCamerasError(path, [f"evaluation cameras not found (is {export_dir} an export folder?)"])
+    document = read_document(path, EvalCamerasDocument, camera_named, EvalCamerasError)
     cameras: list[EvalCamera] = []
-    seen_ids: set[str] = set()
-    for index, record in enumerate(records):
-        label = record.get("id") if isinstance(record, dict) else None
-        where = f"{path}: cameras[{index}]" + (f" ({label})" if isinstance(label, str) else "")
-        camera = _camera(record, where)
+    for index, record in enumerate(document.cameras):
+        where = f"$.cameras[{index}].image (camera {record.id!r})"
         try:  # the ground truth is read through this path: a symlink out of the export is refused
-            resolve_inside(export_dir, camera.image, f"{where}.image")
+            resolve_inside(export_dir, record.image, where)
         except ValueError as error:
-            raise EvalCamerasError(str(error)) from None
-        if camera.id in seen_ids:
-            raise EvalCamerasError(f"{where}.id: {camera.id!r} appears twice")
-        seen_ids.add(camera.id)
-        cameras.append(camera)
+            raise EvalCamerasError(path, [str(error)]) from None
+        cameras.append(
+            EvalCamera(
+                id=record.id,
+                trajectory=record.trajectory,
+                role=record.role,
+                image=record.image,
+                intrinsics=record.intrinsics.as_intrinsics(),
+                world_from_cam=np.asarray(record.world_from_cam, dtype=np.float64),
+            )
+        )
     return cameras
