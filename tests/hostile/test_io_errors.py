@@ -228,20 +228,26 @@ GROUND_TRUTHS: dict[str, tuple[Callable[[Path], bytes], str]] = {
     "not-json": (lambda t: b"{ not json", "not valid JSON"),
     "latin-1": (lambda t: '{"kind": "caf\u00e9"}'.encode("latin-1"), "not UTF-8"),
     "nested-100000": (lambda t: _deep(100_000).encode(), "nested too deeply"),
-    "top-level-list": (lambda t: b"[1, 2]", "not a PIVOT synthetic ground truth"),
-    "wrong-kind": (lambda t: json.dumps({**_truth(t), "kind": "other"}).encode(), "not a PIVOT synthetic ground"),
-    "wrong-version": (lambda t: json.dumps({**_truth(t), "schema_version": 99}).encode(), "schema_version 99"),
-    "missing-cameras": (lambda t: _truth_without(t, "cameras"), "missing field 'cameras'"),
-    "missing-origin": (lambda t: _truth_without(t, "origin"), "missing field 'origin'"),
+    "top-level-list": (lambda t: b"[1, 2]", "$: expected a JSON object (not a PIVOT synthetic ground truth)"),
+    "wrong-kind": (
+        lambda t: json.dumps({**_truth(t), "kind": "other"}).encode(),
+        "$.kind: expected 'pivot-synth-ground-truth', got 'other'",
+    ),
+    "wrong-version": (
+        lambda t: json.dumps({**_truth(t), "schema_version": 99}).encode(),
+        "$.schema_version: expected 1, got 99",
+    ),
+    "missing-cameras": (lambda t: _truth_without(t, "cameras"), "$.cameras: Field required"),
+    "missing-origin": (lambda t: _truth_without(t, "origin"), "$.origin: Field required"),
     "trajectories-not-a-list": (
         lambda t: json.dumps({**_truth(t), "trajectories": 3}).encode(),
-        "not a valid PIVOT synthetic ground truth",
+        "$.trajectories: Input should be a valid list",
     ),
     "bad-intrinsics": (
         lambda t: json.dumps(
             {**_truth(t), "cameras": {k: {"true": {}, "calibrated": {}} for k in _truth(t)["cameras"]}}
         ).encode(),
-        "not a valid PIVOT synthetic ground truth",
+        ".true.model: Field required",
     ),
 }
 

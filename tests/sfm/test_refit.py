@@ -43,7 +43,7 @@ Observations = list[tuple[str, NDArray[np.float64], NDArray[np.float64]]]
 def true_points(scene_dir: Path, tiny_truth: GroundTruth) -> Observations:
     """Per sampled frame: true scene points (ENU, m) from its true depth on a pixel grid, and those pixels."""
     scene = load_scene(scene_dir)
-    world = make_world(int(tiny_truth.document["world"]["seed"]), float(tiny_truth.document["world"]["size_m"]))
+    world = make_world(tiny_truth.document.world.seed, tiny_truth.document.world.size_m)
     out = []
     for frame in [f for f in scene.frames() if f.registered][::EVERY_NTH_FRAME]:
         intrinsics = scene.trajectory(frame.trajectory_name).intrinsics[IntrinsicsSource.TRUE]

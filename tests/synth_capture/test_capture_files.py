@@ -40,7 +40,7 @@ def _angle_difference(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def test_layout(tiny_capture: CaptureResult, tiny_truth: GroundTruth) -> None:
     out = tiny_capture.out_dir
     names = {p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()}
-    expected = {"trajectories_metadata.json", "ground_truth.json", *tiny_truth.document["cameras"]}
+    expected = {"trajectories_metadata.json", "ground_truth.json", *tiny_truth.document.cameras}
     for trajectory in tiny_truth.trajectories:
         if trajectory.video is not None:
             expected |= {trajectory.video["file"], trajectory.video["srt"], trajectory.video["flight_log"]}
@@ -72,7 +72,7 @@ def test_metadata_and_calibrations(tiny_dir: Path, tiny_truth: GroundTruth) -> N
         np.testing.assert_allclose(calibrated.params, trajectory.calibrated_intrinsics.params, rtol=0, atol=1e-12)
         assert calibrated.params != trajectory.true_intrinsics.params
         assert 0.2 < calibrated.rms_px < 0.7  # v1's 4-6 px at 3840 wide, at 320 wide
-    cameras = set(tiny_truth.document["cameras"])
+    cameras = set(tiny_truth.document.cameras)
     assert cameras == {"video_camera_16_9_calibration.json", "video_camera_16_9_WFOV_calibration.json",
                        "images_camera_16_9_calibration.json"}  # fmt: skip
 
@@ -117,7 +117,7 @@ def test_exiftool_reads_the_photos(tiny_dir: Path, tiny_truth: GroundTruth) -> N
 
 
 def test_videos_and_srt_agree_frame_by_frame(tiny_dir: Path, tiny_truth: GroundTruth) -> None:
-    offset = timedelta(minutes=tiny_truth.document["clock"]["utc_offset_minutes"])
+    offset = timedelta(minutes=tiny_truth.document.clock.utc_offset_minutes)
     for trajectory in _videos(tiny_truth):
         video = trajectory.video
         assert video is not None

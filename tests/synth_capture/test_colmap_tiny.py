@@ -92,7 +92,7 @@ def test_colmap_registers_the_tiny_capture(tiny_dir: Path, tiny_truth: GroundTru
     truth = np.array([true_poses[name][:3, 3] for name in registered])
     alignment = umeyama(estimated, truth, with_scale=True)
     error_m = np.linalg.norm(alignment.apply_points(estimated) - truth, axis=1)
-    scene_size_m = tiny_truth.document["world"]["size_m"]
+    scene_size_m = tiny_truth.document.world.size_m
     print(
         f"COLMAP tiny: registered {len(registered)}/{len(true_poses)} ({rate:.0%}); centre error after Sim3: "
         f"mean {error_m.mean():.3f} m, max {error_m.max():.3f} m = {error_m.max() / scene_size_m:.2%} of the "

@@ -49,6 +49,7 @@ from numpy.typing import NDArray
 
 from pivot_testbed import jsonio
 from pivot_testbed.compat.v1_calibration import v1_calibration_name, write_v1_calibration
+from pivot_testbed.documents import dump_document
 from pivot_testbed.fsutil import atomic_write_text, check_output_folder
 from pivot_testbed.geometry.rotations import wrap_deg
 from pivot_testbed.scene.model import Intrinsics
@@ -463,9 +464,7 @@ def _write_documents(out: Path, plan: CapturePlan) -> None:
     atomic_write_text(out / METADATA_NAME, jsonio.dumps(metadata, METADATA_NAME, indent=4) + "\n")
     for key, group in plan.cameras.items():
         write_v1_calibration(out / key, group.calibrated)
-    atomic_write_text(
-        out / GROUND_TRUTH_NAME, jsonio.dumps(ground_truth_document(plan), GROUND_TRUTH_NAME, indent=1) + "\n"
-    )
+    atomic_write_text(out / GROUND_TRUTH_NAME, dump_document(ground_truth_document(plan), GROUND_TRUTH_NAME, indent=1))
 
 
 def _write_files(plan: CapturePlan, out: Path, clock: _Stopwatch, progress: ProgressCallback | None) -> None:

@@ -40,8 +40,11 @@ from numpy.typing import NDArray
 from pivot_testbed import jsonio
 from pivot_testbed.bench.methods.protocol import EvalCamera, write_render
 from pivot_testbed.bench.methods.training_views import read_model
+from pivot_testbed.documents import read_document
 from pivot_testbed.export.condition import ExportFormat
 from pivot_testbed.export.layout import IMAGES, MANIFEST
+from pivot_testbed.export.manifest import ExportManifest
+from pivot_testbed.export.split import FrameSplit
 from pivot_testbed.fsutil import atomic_write_text
 from pivot_testbed.geometry.alignment import Similarity
 from pivot_testbed.geometry.camera_alignment import align_centres
@@ -105,22 +108,20 @@ class Placement:
         )
 
 
-def _manifest(export_dir: Path) -> dict[str, Any]:
+def _manifest(export_dir: Path) -> ExportManifest:
     path = export_dir / MANIFEST
     if not path.is_file():
         raise FileNotFoundError(f"{path}: export manifest not found")
-    document: dict[str, Any] = jsonio.read_json(path)
-    return document
+    return read_document(path, ExportManifest)
 
 
-def _exported_scene(export_dir: Path, manifest: dict[str, Any]) -> Scene:
+def _exported_scene(export_dir: Path, manifest: ExportManifest) -> Scene:
     """The scene the export was made from, refused when its scene.json changed since."""
-    reference = manifest.get("scene") or {}
-    file = scene_file(Path(str(reference.get("path", ""))))
+    file = scene_file(Path(manifest.scene.path))
     if not file.is_file():
         raise FileNotFoundError(f"{file}: the scene {export_dir / MANIFEST} names is not there")
     digest = hashlib.sha256(file.read_bytes()).hexdigest()
-    if digest != reference.get("scene_json_sha256"):
+    if digest != manifest.scene.scene_json_sha256:
         raise ValueError(f"{file}: changed since {export_dir} was exported from it (SHA-256 differs); export again")
     return load_scene(file)
 
@@ -145,21 +146,21 @@ def _ground_truth_path(scene: Scene, given: str | None) -> Path:
     return path
 
 
-def _training_frame_ids(export_dir: Path, manifest: dict[str, Any]) -> dict[str, str]:
+def _training_frame_ids(export_dir: Path, manifest: ExportManifest) -> dict[str, str]:
     """Exported image file name (under `images/`) -> frame id, for the training frames."""
     prefix = f"{IMAGES}/"
     ids = {}
-    for record in manifest.get("frames", []):
-        image = record.get("image")
-        if record.get("split") == "train" and isinstance(image, str) and image.startswith(prefix):
-            ids[image[len(prefix) :]] = str(record["id"])
+    for record in manifest.frames:
+        image = record.image
+        if record.split is FrameSplit.TRAIN and image is not None and image.startswith(prefix):
+            ids[image[len(prefix) :]] = record.id
     if not ids:
         raise ValueError(f"{export_dir / MANIFEST}: no training frames with images")
     return ids
 
 
 def _place(
-    export_dir: Path, manifest: dict[str, Any], scene: Scene, truth: GroundTruth
+    export_dir: Path, manifest: ExportManifest, scene: Scene, truth: GroundTruth
 ) -> tuple[Placement, NDArray[np.float64]]:
     """The placement, and each training camera's distance (m) from its true centre once placed."""
     ids = _training_frame_ids(export_dir, manifest)
@@ -174,13 +175,11 @@ def _place(
     source, target = np.asarray(export_centres), np.asarray(true_centres)
     similarity = align_centres(source, target)
     residual_m = np.linalg.norm(similarity.apply_points(source) - target, axis=1)
-    generator = truth.document.get("generator", {})
-    world = truth.document["world"]
+    render_settings, world = truth.document.generator.render, truth.document.world
     options = RenderOptions(
-        supersampling=int(generator.get("render", {}).get("supersampling", 1)),
-        exposure_gain=float(generator.get("render", {}).get("exposure_gain", 1.0)),
+        supersampling=render_settings.supersampling, exposure_gain=render_settings.exposure_gain
     )  # no sensor noise: a reconstruction averages it away
-    placement = Placement(similarity, scene.origin, truth.origin, int(world["seed"]), float(world["size_m"]), options)
+    placement = Placement(similarity, scene.origin, truth.origin, world.seed, world.size_m, options)
     return placement, residual_m
 
 
