@@ -28,7 +28,9 @@ from PIL import Image
 
 from pivot_testbed.bench.evaluate import RENDER_SUFFIX
 from pivot_testbed.bench.methods.oracle import OracleMethod
-from pivot_testbed.bench.results import MANIFEST_FILE, collect, finished_runs, write_table
+from pivot_testbed.bench.methods.protocol import read_eval_cameras
+from pivot_testbed.bench.results import collect, finished_runs, write_table
+from pivot_testbed.bench.run_documents import read_run_manifest
 from pivot_testbed.bench.spec import DEFAULT_MIN_PAIRED_FRAMES
 from pivot_testbed.bench.stats import (
     Interval,
@@ -40,7 +42,6 @@ from pivot_testbed.bench.stats import (
 )
 from pivot_testbed.distance.scene_matrix import scene_distances
 from pivot_testbed.fsutil import atomic_write_text
-from pivot_testbed.jsonio import read_json
 from pivot_testbed.scene.enums import PoseSource
 from pivot_testbed.scene.io import load_scene
 
@@ -365,15 +366,15 @@ def qualitative_grid(run_root: Path, rows: pd.DataFrame, benchmark: str, column:
     frame_id = sorted(common)[len(common) // 2]
     runs: dict[tuple[str, str], Path] = {}
     for run in finished_runs(run_root):
-        record = read_json(run / MANIFEST_FILE)["run"]
-        if record["benchmark"] == benchmark and record["scene"] == scene and record["seed"] == part.seed.iloc[0]:
-            runs[(record["method"], str(labelled(pd.DataFrame([record])).iloc[0]))] = run
+        key = read_run_manifest(run).run
+        if key.benchmark == benchmark and key.scene == scene and key.seed == part.seed.iloc[0]:
+            record = key.model_dump(exclude_unset=True)  # as the run wrote it (older runs have no label)
+            runs[(key.method, str(labelled(pd.DataFrame([record])).iloc[0]))] = run
     order = {value: i for i, value in enumerate(POSE_ORDER if column == "condition" else INTRINSICS_ORDER)}
     methods = sorted({m for m, _ in runs})
     labels = sorted({c for _, c in runs}, key=lambda label: (order.get(label, len(order)), label))
     first = runs[(methods[0], labels[0])]
-    cameras = read_json(first / "export" / "eval_cameras.json")["cameras"]
-    truth_image = next(c for c in cameras if c["id"] == frame_id)["image"]
+    truth_image = next(c for c in read_eval_cameras(first / "export") if c.id == frame_id).image
     truth = Image.open(first / "export" / truth_image).convert("RGB")
     fig, axes = plt.subplots(
         len(methods), len(labels) + 1, figsize=(3.6 * (len(labels) + 1), 2.6 * len(methods)), squeeze=False
@@ -424,9 +425,8 @@ def _min_paired_frames(run_root: Path) -> dict[str, int]:
     """Each benchmark's `min_paired_frames`, as its runs' manifests recorded their spec."""
     out: dict[str, int] = {}
     for run in finished_runs(run_root):
-        manifest = read_json(run / MANIFEST_FILE)
-        spec = manifest.get("spec", {})
-        out[manifest["run"]["benchmark"]] = int(spec.get("min_paired_frames", DEFAULT_MIN_PAIRED_FRAMES))
+        manifest = read_run_manifest(run)
+        out[manifest.run.benchmark] = int(manifest.spec.get("min_paired_frames", DEFAULT_MIN_PAIRED_FRAMES))
     return out
 
 
@@ -468,7 +468,7 @@ def write_report(run_root: Path) -> Path:
     if (rows.benchmark == "BM1").any():
         scatter_figure(rows, out / "bm1_chamfer_vs_lpips.png")
         figures += ["![Chamfer vs LPIPS](report/bm1_chamfer_vs_lpips.png)", ""]
-    for scene_path in sorted({read_json(r / MANIFEST_FILE)["scene"]["path"] for r in finished_runs(run_root)}):
+    for scene_path in sorted({read_run_manifest(r).scene.path for r in finished_runs(run_root)}):
         name = Path(scene_path).name
         if heatmap_figure(Path(scene_path), out / f"distances_{name}.png"):
             figures += [f"![trajectory distances of {name}](report/distances_{name}.png)", ""]

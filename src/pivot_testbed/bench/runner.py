@@ -28,10 +28,21 @@ from pivot_testbed.bench.evaluate import FrameScore, score_renders
 from pivot_testbed.bench.methods.protocol import Method, read_eval_cameras
 from pivot_testbed.bench.methods.registry import method_by_name
 from pivot_testbed.bench.plan import RunPlan, split_camera
-from pivot_testbed.bench.results import COLUMNS, DONE_FILE, MANIFEST_FILE, RESULTS_FILE, write_table
+from pivot_testbed.bench.results import COLUMNS, DONE_FILE, RESULTS_FILE, write_table
+from pivot_testbed.bench.run_documents import SCHEMA_VERSION as RUN_SCHEMA_VERSION
+from pivot_testbed.bench.run_documents import (
+    RunKey,
+    RunManifest,
+    RunScene,
+    RunTrajectories,
+    read_run_done,
+    write_run_done,
+    write_run_manifest,
+)
 from pivot_testbed.bench.spec import Spec
 from pivot_testbed.distance.chamfer import ChamferParams, PoseSet, Variant, nearest_mean_distances
 from pivot_testbed.distance.scene_matrix import scene_translation_scale_m
+from pivot_testbed.documents import DocumentError
 from pivot_testbed.export.api import ExportResult, export_scene
 from pivot_testbed.export.condition import ExportCondition, ExportOptions, Holdout, MixedModels, Roles
 from pivot_testbed.export.normalization import Normalization, compute_normalization
@@ -91,11 +102,16 @@ def fingerprint(plan: RunPlan, method: Method, metrics: MetricSettings) -> str:
 
 
 def is_finished(folder: Path, expected: str) -> bool:
-    marker = folder / DONE_FILE
-    if not marker.is_file() or not (folder / RESULTS_FILE).is_file():
+    """True if the run in `folder` has results and a done marker with the `expected` fingerprint.
+
+    A done marker that is no `RunDone` (another layout, cut off) is an unfinished run: it is redone.
+    """
+    if not (folder / DONE_FILE).is_file() or not (folder / RESULTS_FILE).is_file():
         return False
-    document = jsonio.read_json(marker)
-    return isinstance(document, dict) and document.get("fingerprint") == expected
+    try:
+        return read_run_done(folder).fingerprint == expected
+    except DocumentError:
+        return False
 
 
 def export_options(plan: RunPlan, method: Method) -> ExportOptions:
@@ -234,28 +250,26 @@ def run_one(plan: RunPlan, run_root: Path, normalization: Normalization, metric_
     write_table(
         folder / RESULTS_FILE, results_table(plan, scores, distance_columns(export, plan.spec.unregistered, params))
     )
-    manifest = {
-        "schema_version": 1,
-        "run": plan.key,
-        "trajectories": {"train": list(plan.train), "eval": list(plan.eval)},
-        "spec": plan.spec.model_dump(mode="json"),
-        "package": f"pivot-testbed {__version__}",
-        "git_commit": _git_commit(),
-        "scene": {"path": str(plan.scene_dir), "scene_json_sha256": _sha256(scene_file(plan.scene_dir))},
-        "images_sha256": {c.id: _sha256(export.out / c.image) for c in cameras},
-        "method": {"name": method.name, **method.settings()},
-        "metrics": metrics.as_dict(),
-        "chamfer": params.as_dict() | {"pose_source": "as the condition chose, in the scene's ENU world"},
-        "normalization": normalization.as_dict(),
-        "export_counts": {k: v.as_dict() for k, v in export.plan.counts().items()},
-        "pose_refit": export.manifest["pose_refit"],
-        "eval_alignment": export.manifest["eval_alignment"],
-        "timings": timings | {"total_s": time.perf_counter() - start},
-    }
-    atomic_write_text(
-        folder / MANIFEST_FILE, jsonio.dumps(manifest, str(folder / MANIFEST_FILE), indent=1, default=str) + "\n"
+    manifest = RunManifest(
+        schema_version=RUN_SCHEMA_VERSION,
+        run=RunKey.model_validate(plan.key),
+        trajectories=RunTrajectories(train=list(plan.train), eval=list(plan.eval)),
+        spec=plan.spec.model_dump(mode="json"),
+        package=f"pivot-testbed {__version__}",
+        git_commit=_git_commit(),
+        scene=RunScene(path=str(plan.scene_dir), scene_json_sha256=_sha256(scene_file(plan.scene_dir))),
+        images_sha256={c.id: _sha256(export.out / c.image) for c in cameras},
+        method={"name": method.name, **method.settings()},
+        metrics=metrics.as_dict(),
+        chamfer=params.as_dict() | {"pose_source": "as the condition chose, in the scene's ENU world"},
+        normalization=normalization.as_dict(),
+        export_counts={k: v.as_dict() for k, v in export.plan.counts().items()},
+        pose_refit=export.manifest["pose_refit"],
+        eval_alignment=export.manifest["eval_alignment"],
+        timings=timings | {"total_s": time.perf_counter() - start},
     )
-    atomic_write_text(folder / DONE_FILE, jsonio.dumps({"fingerprint": expected}, str(folder / DONE_FILE)) + "\n")
+    write_run_manifest(folder, manifest)
+    write_run_done(folder, expected)
     return RunOutcome(plan, folder, skipped=False, seconds=time.perf_counter() - start)
 
 

@@ -25,7 +25,10 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
+from pydantic import BaseModel, ConfigDict
+
 from pivot_testbed import __version__, jsonio
+from pivot_testbed.documents import DocumentError, decode_document, parse_document, write_document
 from pivot_testbed.fsutil import atomic_write_text, check_output_folder
 from pivot_testbed.process.config import ProcessConfig
 from pivot_testbed.process.frames_stage import Progress, run_frames_stage
@@ -39,6 +42,7 @@ from pivot_testbed.scene.io import SCENE_FILE, dump_scene, load_scene, save_scen
 from pivot_testbed.scene.model import Scene
 
 STATE_DIR = ".pivot"
+STATE_FILE = "state.json"
 LOG_FILE = "process.log"
 log = logging.getLogger("pivot_testbed.process")
 
@@ -107,16 +111,32 @@ def _fingerprint(raw_dir: Path, config: ProcessConfig) -> str:
     return digest.hexdigest()
 
 
+class ProcessState(BaseModel):
+    """`.pivot/state.json`: the stages done (in order) for the settings and capture files of `fingerprint`.
+
+    Each stage's scene is `.pivot/<stage>.json`, a `scene.json` document.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+
+    fingerprint: str
+    completed: list[Stage]
+
+
 class _State:
     def __init__(self, scene_dir: Path, fingerprint: str) -> None:
         self.folder = scene_dir / STATE_DIR
-        self.file = self.folder / "state.json"
+        self.file = self.folder / STATE_FILE
         self.fingerprint = fingerprint
         self.completed: list[str] = []
         if self.file.is_file():
-            document = jsonio.read_json(self.file)
-            if isinstance(document, dict) and document.get("fingerprint") == fingerprint:
-                self.completed = list(document.get("completed", []))
+            document = decode_document(self.file)
+            try:
+                state = parse_document(document, self.file, ProcessState)
+            except DocumentError:  # another layout: nothing is resumed, every stage runs again
+                return
+            if state.fingerprint == fingerprint:
+                self.completed = [stage.value for stage in state.completed]
 
     def snapshot(self, stage: Stage) -> Path:
         return self.folder / f"{stage.value}.json"
@@ -125,8 +145,8 @@ class _State:
         atomic_write_text(self.snapshot(stage), dump_scene(scene))
         self.completed = [s for s in self.completed if STAGES.index(Stage(s)) < STAGES.index(stage)]
         self.completed.append(stage.value)
-        atomic_write_text(
-            self.file, jsonio.dumps({"fingerprint": self.fingerprint, "completed": self.completed}, str(self.file))
+        write_document(
+            self.file, ProcessState(fingerprint=self.fingerprint, completed=[Stage(s) for s in self.completed])
         )
 
     def resume_point(self, from_stage: Stage | None) -> tuple[int, Scene | None]:
