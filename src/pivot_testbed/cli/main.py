@@ -16,7 +16,7 @@ from pivot_testbed.cli.lazy import LazyCommand, LazyGroup
 COMMANDS = {
     "schema": LazyCommand(
         "pivot_testbed.cli.scene_commands:schema",
-        "Print the JSON Schema of scene.json (also published as schemas/scene.schema.json).",
+        "Print the JSON Schema of scene.json, or of another document (also published in schemas/).",
     ),
     "info": LazyCommand(
         "pivot_testbed.cli.scene_commands:info",

@@ -1,4 +1,4 @@
-"""`pivot schema`, `pivot info`: looking at scenes (`pivot distance` is in `distance_command`)."""
+"""`pivot schema`, `pivot info`: the documents' schemas, looking at scenes (`pivot distance`: `distance_command`)."""
 
 from __future__ import annotations
 
@@ -10,9 +10,10 @@ from rich.console import Console
 from rich.table import Table
 
 from pivot_testbed import jsonio
-from pivot_testbed.scene.io import load_scene, scene_json_schema
+from pivot_testbed.scene.io import load_scene
 from pivot_testbed.scene.model import Scene
 from pivot_testbed.scene.summary import scene_summary
+from pivot_testbed.schemas import DOCUMENTS, json_schema
 
 console = Console()
 
@@ -20,9 +21,16 @@ SceneArg = Annotated[Path, typer.Argument(help="A processed scene folder (or its
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print JSON for machines instead of tables.")]
 
 
-def schema() -> None:
-    """Print the JSON Schema of scene.json (also published as schemas/scene.schema.json)."""
-    typer.echo(jsonio.dumps(scene_json_schema(), "the schema", indent=2))
+def schema(
+    document: Annotated[
+        str,
+        typer.Option(
+            help=f"Which document: {', '.join(DOCUMENTS)} (each published as schemas/<name>.schema.json).",
+        ),
+    ] = "scene",
+) -> None:
+    """Print the JSON Schema of scene.json, or of another document (also published in schemas/)."""
+    typer.echo(jsonio.dumps(json_schema(document), "the schema", indent=2))
 
 
 def info(

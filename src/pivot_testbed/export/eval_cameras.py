@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import re
 from collections.abc import Sequence
-from pathlib import PurePosixPath
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -50,8 +49,11 @@ AXES = {
 
 Role = Literal["seen", "unseen"]
 """Evaluation roles: held out of a training trajectory, or from a trajectory that does not train."""
-CAMERA_ID_PATTERN = r"^(?P<trajectory>[A-Za-z0-9_.-]+)/\d+$"
-"""`<trajectory>/<index>`: safe as a relative render path (no `..`, no absolute path)."""
+CAMERA_ID_PATTERN = r"^(?!\.{1,2}/)[A-Za-z0-9_.-]+/[0-9]+$"
+"""`<trajectory>/<index>`, the trajectory not `.` or `..`: safe as a relative render path. Python's `re` and
+JSON Schema's ECMA-262 regular expressions read it alike (it is the schema's `pattern` of `id`)."""
+OUTSIDE_PATTERN = r"(^/|(^|/)\.\.(/|$))"
+"""An absolute path or one with a `..` part: what an image path may not match (also in the JSON Schema)."""
 
 
 class _Record(BaseModel):
@@ -141,11 +143,11 @@ class PoseSources(_Record):
 class EvalCameraRecord(_Record):
     """One evaluation camera: render it at `intrinsics` from its pose, compare with `image`."""
 
-    id: str
+    id: str = Field(json_schema_extra={"pattern": CAMERA_ID_PATTERN})
     """Frame id `<trajectory>/<index>`; a method writes its render to `<id>.png`."""
     trajectory: str
     role: Role
-    image: str
+    image: str = Field(json_schema_extra={"not": {"pattern": OUTSIDE_PATTERN}, "minLength": 1})
     """The captured image, relative to the export folder (POSIX)."""
     intrinsics: CameraIntrinsics
     world_from_cam: RigidPose
@@ -159,16 +161,14 @@ class EvalCameraRecord(_Record):
     @field_validator("id")
     @classmethod
     def _relative_id(cls, value: str) -> str:
-        match = re.match(CAMERA_ID_PATTERN, value)
-        if match is None or match["trajectory"] in (".", ".."):
+        if re.match(CAMERA_ID_PATTERN, value) is None:
             raise ValueError("expected '<trajectory>/<index>'")
         return value
 
     @field_validator("image")
     @classmethod
     def _inside(cls, value: str) -> str:
-        path = PurePosixPath(value)
-        if not value or path.is_absolute() or ".." in path.parts:
+        if not value or re.search(OUTSIDE_PATTERN, value):
             raise ValueError("must be a path inside the export folder")
         return value
 

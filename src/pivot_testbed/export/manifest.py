@@ -12,14 +12,16 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, SerializationInfo, SerializerFunctionWrapHandler, model_serializer
 
 from pivot_testbed import __version__
+from pivot_testbed.documents import read_document
 from pivot_testbed.export.condition import ExportFormat, ExportOptions
 from pivot_testbed.export.eval_cameras import COMPARISON, PoseSources
-from pivot_testbed.export.layout import ExportedFrame
+from pivot_testbed.export.layout import MANIFEST, ExportedFrame
 from pivot_testbed.export.nerfstudio import NERFSTUDIO_FLAGS, CameraModelPlan
 from pivot_testbed.export.normalization import Normalization
 from pivot_testbed.export.split import FrameSplit, SplitPlan
@@ -228,3 +230,8 @@ def manifest_document(
         eval_alignment=None if plan.eval_alignment is None else plan.eval_alignment.as_dict(),
         nerfstudio=nerfstudio,
     )
+
+
+def read_manifest(export_dir: Path) -> ExportManifest:
+    """The manifest of the export in `export_dir`; a `DocumentError` names the file and each problem's JSON path."""
+    return read_document(export_dir / MANIFEST, ExportManifest)

@@ -12,7 +12,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import ValidationError
 
-from pivot_testbed.documents import DocumentError, validation_problems
+from pivot_testbed.documents import DocumentError, document_json_schema, validation_problems
 from pivot_testbed.fsutil import atomic_write_text, regular_file, resolve_inside
 from pivot_testbed.geometry.errors import pose_errors
 from pivot_testbed.jsonio import non_finite_path
@@ -185,6 +185,4 @@ def save_scene(scene: Scene, folder: str | Path) -> Path:
 
 def scene_json_schema() -> dict[str, Any]:
     """The JSON Schema of `scene.json` (draft 2020-12), as published in `schemas/scene.schema.json`."""
-    schema = Scene.model_json_schema(mode="validation")
-    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
-    return schema
+    return document_json_schema(Scene)

@@ -43,8 +43,8 @@ from PIL import Image
 
 from pivot_nerfstudio.cameras import CameraRecord, ExportError, from_colmap, to_cameras
 from pivot_nerfstudio.dataparser import read_transforms, split_records
+from pivot_nerfstudio.eval_cameras import EVAL_CAMERAS, EvalCamerasError, read_eval_cameras_document
 
-EVAL_CAMERAS = "eval_cameras.json"
 MAX_CANVAS = 3.0
 """The pinhole canvas of a distorted camera spans at most this many times its image, per axis (centred)."""
 MAX_FISHEYE_ANGLE = math.radians(85.0)
@@ -61,23 +61,15 @@ Renderer = Callable[[CameraRecord], np.ndarray]
 
 
 def read_eval_cameras(export: Path) -> list[tuple[str, CameraRecord]]:
-    """(id, camera) of every camera of `eval_cameras.json`, in file order."""
-    path = export / EVAL_CAMERAS
-    if not path.is_file():
-        raise ExportError(f"{path}: not found (is {export} a pivot export?)")
-    document = json.loads(path.read_text(encoding="utf-8"))
+    """(id, camera) of every camera of `eval_cameras.json`, in file order (validated against its schema)."""
+    try:
+        document = read_eval_cameras_document(export)
+    except EvalCamerasError as error:
+        raise ExportError(str(error)) from None
     cameras = []
-    for index, record in enumerate(document.get("cameras", [])):
-        where = f"{path}: cameras[{index}]"
-        for key in ("id", "intrinsics", "transform_matrix"):
-            if key not in record:
-                raise ExportError(f"{where}: missing {key!r}")
-        camera_id = str(record["id"])
-        if camera_id.startswith("/") or ".." in camera_id.split("/"):
-            raise ExportError(f"{where}: id {camera_id!r} is not a relative '<trajectory>/<index>'")
-        cameras.append(
-            (camera_id, from_colmap(record["intrinsics"], record["transform_matrix"], f"{where} ({camera_id})"))
-        )
+    for index, record in enumerate(document["cameras"]):
+        where = f"{export / EVAL_CAMERAS}: $.cameras[{index}] ({record['id']})"
+        cameras.append((record["id"], from_colmap(record["intrinsics"], record["transform_matrix"], where)))
     return cameras
 
 

@@ -40,10 +40,9 @@ from numpy.typing import NDArray
 from pivot_testbed import jsonio
 from pivot_testbed.bench.methods.protocol import EvalCamera, write_render
 from pivot_testbed.bench.methods.training_views import read_model
-from pivot_testbed.documents import read_document
 from pivot_testbed.export.condition import ExportFormat
 from pivot_testbed.export.layout import IMAGES, MANIFEST
-from pivot_testbed.export.manifest import ExportManifest
+from pivot_testbed.export.manifest import ExportManifest, read_manifest
 from pivot_testbed.export.split import FrameSplit
 from pivot_testbed.fsutil import atomic_write_text
 from pivot_testbed.geometry.alignment import Similarity
@@ -112,7 +111,7 @@ def _manifest(export_dir: Path) -> ExportManifest:
     path = export_dir / MANIFEST
     if not path.is_file():
         raise FileNotFoundError(f"{path}: export manifest not found")
-    return read_document(path, ExportManifest)
+    return read_manifest(export_dir)
 
 
 def _exported_scene(export_dir: Path, manifest: ExportManifest) -> Scene:
