@@ -20,6 +20,7 @@ from pydantic import (
     Field,
     ValidationError,
     ValidationInfo,
+    WithJsonSchema,
     field_validator,
     model_validator,
 )
@@ -73,8 +74,13 @@ def _rigid(rows: list[list[float]]) -> list[list[float]]:
     return rows
 
 
-RigidPose = Annotated[list[list[float]], AfterValidator(_rigid)]
-"""A 4x4 camera-to-world matrix (rows), rotation orthonormal, last row [0, 0, 0, 1]."""
+_ROW_SCHEMA = {"type": "array", "items": {"type": "number"}, "minItems": 4, "maxItems": 4}
+RigidPose = Annotated[
+    list[list[float]],
+    AfterValidator(_rigid),
+    WithJsonSchema({"type": "array", "items": _ROW_SCHEMA, "minItems": 4, "maxItems": 4}),
+]
+"""A 4x4 camera-to-world matrix (rows), rotation orthonormal, last row [0, 0, 0, 1] (the schema says 4x4)."""
 
 
 def _checked_intrinsics(record: Any) -> None:
