@@ -83,7 +83,19 @@ RigidPose = Annotated[
 """A 4x4 camera-to-world matrix (rows), rotation orthonormal, last row [0, 0, 0, 1] (the schema says 4x4)."""
 
 
-def _checked_intrinsics(record: Any) -> None:
+def _inside_export(path: str) -> str:
+    if re.search(OUTSIDE_PATTERN, path):
+        raise ValueError("must be a path inside the export folder")
+    return path
+
+
+ExportPath = Annotated[
+    str, Field(min_length=1, json_schema_extra={"not": {"pattern": OUTSIDE_PATTERN}}), AfterValidator(_inside_export)
+]
+"""A file of the export, relative to the export folder (POSIX); not absolute, no `..`."""
+
+
+def _checked_intrinsics(record: CameraIntrinsics | DownscaledCamera) -> None:
     """The parameter count and focal lengths, as `scene.model.Intrinsics` checks them."""
     try:
         Intrinsics(
@@ -126,7 +138,7 @@ class CameraIntrinsics(_Record):
 class DownscaledCamera(_Record):
     """The captured image reduced by n (`downscaled[n]`) and the intrinsics that go with it."""
 
-    image: str
+    image: ExportPath
     model: CameraModel
     params: list[float]
     width: int = Field(gt=0)
@@ -153,8 +165,8 @@ class EvalCameraRecord(_Record):
     """Frame id `<trajectory>/<index>`; a method writes its render to `<id>.png`."""
     trajectory: str
     role: Role
-    image: str = Field(json_schema_extra={"not": {"pattern": OUTSIDE_PATTERN}, "minLength": 1})
-    """The captured image, relative to the export folder (POSIX)."""
+    image: ExportPath
+    """The captured image."""
     intrinsics: CameraIntrinsics
     world_from_cam: RigidPose
     """Camera-to-world in the export's normalized world, OpenCV camera axes."""
@@ -169,13 +181,6 @@ class EvalCameraRecord(_Record):
     def _relative_id(cls, value: str) -> str:
         if re.match(CAMERA_ID_PATTERN, value) is None:
             raise ValueError("expected '<trajectory>/<index>'")
-        return value
-
-    @field_validator("image")
-    @classmethod
-    def _inside(cls, value: str) -> str:
-        if not value or re.search(OUTSIDE_PATTERN, value):
-            raise ValueError("must be a path inside the export folder")
         return value
 
     @field_validator("trajectory")
