@@ -54,7 +54,7 @@ def info(
         typer.echo(jsonio.dumps(summary, f"info --json of {scene_path}", indent=2))
         return
     table = Table(title=f"scene {summary['name']!r}: {summary['frames']} frames", title_justify="left")
-    columns = (
+    headers = (
         "trajectory",
         "motion",
         "direction",
@@ -65,7 +65,7 @@ def info(
         "intrinsics",
         "calibration",
     )
-    for column in columns:
+    for column in headers:
         table.add_column(column, justify="right" if column in {"frames", "registered", "rate"} else "left")
     for row in summary["trajectories"]:
         table.add_row(
