@@ -64,9 +64,21 @@ def export(tmp_path: Path) -> Path:
                     "source": "calibrated",
                 },
                 "world_from_cam": np.eye(4).tolist(),
+                "transform_matrix": np.diag([1.0, -1.0, -1.0, 1.0]).tolist(),
+                "pose_sources": {"translation": "optimized", "rotation": "optimized"},
+                "fell_back": False,
+                "downscaled": {},
             }
         )
-    (folder / "eval_cameras.json").write_text(json.dumps({"schema_version": 1, "cameras": cameras}))
+    document = {
+        "schema_version": 1,
+        "scene": "grey",
+        "condition": {"poses": "OO", "intrinsics": "calibrated"},
+        "axes": {"world": "normalized", "camera": "opencv"},
+        "comparison": "the captured images",
+        "cameras": cameras,
+    }
+    (folder / "eval_cameras.json").write_text(json.dumps(document))
     return folder
 
 
