@@ -68,7 +68,6 @@ step "export, train, render ($METHODS x $CONDITIONS)"
 .venv/bin/python - <<'PY'
 """BM2's runs of the scene for the asked methods and conditions: the benchmark's own exports (one shared
 normalization), with the per-frame camera models and the training downscale the nerfstudio methods read."""
-import dataclasses
 import json
 import os
 import shlex
@@ -104,9 +103,7 @@ for plan in plans:
         device="auto" if os.environ.get("REQUIRE_GPU", "1") == "1" else "cpu",
     )
     folder = runs_dir / f"{plan.method}-{plan.condition.poses}"
-    options = dataclasses.replace(
-        export_options(plan, method), mixed_models=method.mixed_models, downscales=method.downscales
-    )
+    options = export_options(plan, method)
     timings = {}
     mark = time.perf_counter()
     normalization = normalizations[(plan.benchmark, plan.scene_name)]

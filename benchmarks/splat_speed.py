@@ -1,6 +1,6 @@
 """Speed of the built-in method's disc z-buffer: the compiled kernel against the numpy version it replaced.
 
-Both draw the same discs of the same cloud from the same cameras (`splat` of `bench/methods/splat.py` and,
+Both draw the same discs of the same cloud from the same cameras (`splat` of `bench/methods/builtin/splat.py` and,
 as the baseline measured in the same run, the vectorized numpy form that materialized every (point,
 pixel) fragment, kept here verbatim from the previous release). The script checks that both give the
 same colour and weight images and prints CPU seconds per frame of each and their ratio, plus the whole
@@ -25,9 +25,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from pivot_testbed.bench.methods.cloud import load_cloud
+from pivot_testbed.bench.methods.builtin.cloud import load_cloud
+from pivot_testbed.bench.methods.builtin.splat import SplatCloud, SplatOptions, local_spacing, render_splats, splat
 from pivot_testbed.bench.methods.protocol import read_eval_cameras
-from pivot_testbed.bench.methods.splat import SplatCloud, SplatOptions, local_spacing, render_splats, splat
 from pivot_testbed.geometry.camera import project
 from pivot_testbed.geometry.frames import invert_pose, look_at
 from pivot_testbed.scene.model import Intrinsics

@@ -18,7 +18,6 @@ from pivot_testbed.bench.methods.nerfstudio import (
     NerfstudioSettings,
     nerfstudio_env,
 )
-from pivot_testbed.export.condition import ExportFormat, MixedModels
 
 
 def test_missing_environment_names_the_make_target(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -46,8 +45,7 @@ def test_options_take_pivot_v1_iterations_per_benchmark() -> None:
 def test_defaults_are_pivot_v1_and_recorded() -> None:
     method = NERFSTUDIO_FACTORIES["splatfacto"]()
     assert isinstance(method, NerfstudioMethod)
-    assert method.name == "splatfacto" and method.export_format is ExportFormat.NERFSTUDIO
-    assert method.mixed_models is MixedModels.PER_FRAME and method.downscales == (2,)
+    assert method.name == "splatfacto"
     settings = json.loads(json.dumps(method.settings()))
     assert settings["camera_optimizer"] == "off" and settings["downscale_factor"] == 2
     assert settings["max_num_iterations"] == 30_000 and settings["nerfstudio"] == "1.1.5"

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from pivot_testbed.bench.methods.registry import needs_ground_truth
+from pivot_testbed.bench.methods.registry import method_spec
 from pivot_testbed.bench.spec import BenchmarkSpec, ConditionSpec, Spec
 from pivot_testbed.scene.conditions import PoseCondition
 from pivot_testbed.scene.enums import IntrinsicsSource, PoseSource
@@ -132,7 +132,7 @@ def resolve(spec: Spec, scene: Scene, scene_dir: Path, methods: list[str] | None
     notes: list[str] = []
     chosen = list(methods or spec.methods)
     if PoseSource.TRUE not in scene.pose_sources():
-        for method in [m for m in chosen if needs_ground_truth(m)]:
+        for method in [m for m in chosen if method_spec(m).needs_ground_truth]:
             notes.append(f"method {method} dropped on scene {scene.name!r}: it needs a synthetic scene's ground truth")
             chosen.remove(method)
     for family, benchmark in spec.benchmarks.items():

@@ -22,17 +22,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from pivot_testbed.bench.methods.registry import method_spec
 from pivot_testbed.bench.plan import RunPlan
 from pivot_testbed.bench.runner import RunOutcome, benchmark_normalizations, run_one
 from pivot_testbed.metrics import MetricSettings
-
-GPU_METHODS = frozenset({"nerfacto", "splatfacto"})
-"""Methods whose task always asks Ray for a GPU; every other method asks for CPUs only, except those in
-`GPU_WHEN_ASKED` whose options ask for CUDA."""
-GPU_WHEN_ASKED = frozenset({"gsplat"})
-"""Methods that run on the CPU by default and on a GPU with `device = "cuda"` in their options: their task asks
-for a GPU only then, so a CPU-only cluster still schedules their CPU runs."""
-
 
 LOCAL = "local"
 """The address that starts a Ray on this machine for the runs (what no address means)."""
@@ -151,9 +144,9 @@ def _connect(target: RayTarget) -> str:
 
 
 def task_resources(plan: RunPlan, cpus_per_run: float) -> dict[str, float]:
-    wants_gpu = plan.method in GPU_METHODS or (
-        plan.method in GPU_WHEN_ASKED and str(plan.method_options.get("device", "cpu")).startswith("cuda")
-    )
+    """What the run's Ray task asks for: one GPU when its method's spec says the run needs one (`MethodSpec.gpus`:
+    always, or only when its options ask for CUDA, so a CPU-only cluster still schedules CPU runs), CPUs else."""
+    wants_gpu = method_spec(plan.method).wants_gpu(plan.method_options)
     return {"num_cpus": cpus_per_run, "num_gpus": 1.0 if wants_gpu else 0.0}
 
 

@@ -26,14 +26,14 @@ from pydantic import ValidationError
 from pivot_testbed import __version__, jsonio
 from pivot_testbed.bench.evaluate import FrameScore, score_renders
 from pivot_testbed.bench.methods.protocol import Method, read_eval_cameras
-from pivot_testbed.bench.methods.registry import method_by_name
+from pivot_testbed.bench.methods.registry import method_by_name, method_spec
 from pivot_testbed.bench.plan import RunPlan, split_camera
 from pivot_testbed.bench.results import COLUMNS, DONE_FILE, MANIFEST_FILE, RESULTS_FILE, write_table
 from pivot_testbed.bench.spec import Spec
 from pivot_testbed.distance.chamfer import ChamferParams, PoseSet, Variant, nearest_mean_distances
 from pivot_testbed.distance.scene_matrix import scene_translation_scale_m
 from pivot_testbed.export.api import ExportResult, export_scene
-from pivot_testbed.export.condition import ExportCondition, ExportOptions, Holdout, MixedModels, Roles
+from pivot_testbed.export.condition import ExportCondition, ExportFormat, ExportOptions, Holdout, MixedModels, Roles
 from pivot_testbed.export.normalization import Normalization, compute_normalization
 from pivot_testbed.export.split import FrameSplit, PlannedFrame
 from pivot_testbed.fsutil import atomic_write_text, check_output_folder
@@ -100,11 +100,12 @@ def is_finished(folder: Path, expected: str) -> bool:
 
 def export_options(plan: RunPlan, method: Method) -> ExportOptions:
     condition = plan.condition
+    spec = method_spec(plan.method)
     evaluated, eval_intrinsics = condition.eval_poses, None
     if plan.eval_reference is not None:
         evaluated, eval_intrinsics = split_camera(plan.eval_reference)
     return ExportOptions(
-        format=method.export_format,
+        format=ExportFormat(spec.export_format),
         condition=ExportCondition(
             poses=PoseCondition.parse(condition.poses),
             intrinsics=condition.intrinsics,
@@ -122,9 +123,8 @@ def export_options(plan: RunPlan, method: Method) -> ExportOptions:
             max_frames=plan.spec.max_frames,
             max_unseen_frames=plan.spec.max_unseen_frames,
         ),
-        # what the method's reader needs: nerfstudio methods read per-frame camera models and images_<n>/
-        mixed_models=getattr(method, "mixed_models", MixedModels.ERROR),
-        downscales=tuple(getattr(method, "downscales", ())),
+        mixed_models=MixedModels(spec.mixed_models),
+        downscales=spec.downscales(method.settings()),
     )
 
 

@@ -10,9 +10,10 @@ every evaluation camera with its pose, intrinsics and distortion. Both log into 
 raises `NerfstudioError` with the end of the log.
 
 The export must be nerfstudio's format with `mixed_models=per-frame` (or a single camera type) and, for a
-`downscale_factor` n > 1, `downscales=(n,)` (the `images_<n>/` folder): see `NerfstudioMethod.mixed_models`
-and `.downscales`. The PIVOT v1 setting is `downscale_factor` 2 (resolution scale 0.5) and the iterations
-of `PIVOT_V1_ITERATIONS`; renders are always at the evaluation camera's full size, the size it is scored at.
+`downscale_factor` n > 1, `downscales=(n,)` (the `images_<n>/` folder): what their specs in
+`registry.PROJECT_METHODS` ask the runner for. The PIVOT v1 setting is `downscale_factor` 2 (resolution scale
+0.5) and the iterations of `PIVOT_V1_ITERATIONS`; renders are always at the evaluation camera's full size, the
+size it is scored at.
 """
 
 from __future__ import annotations
@@ -23,7 +24,6 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from enum import StrEnum
-from functools import partial
 from pathlib import Path
 from typing import Any, cast
 
@@ -31,7 +31,6 @@ import numpy as np
 
 from pivot_testbed import jsonio
 from pivot_testbed.bench.methods.protocol import EvalCamera, Method
-from pivot_testbed.export.condition import ExportFormat, MixedModels
 from pivot_testbed.export.layout import TRANSFORMS
 from pivot_testbed.fsutil import atomic_write_text
 
@@ -165,20 +164,11 @@ def _run(command: list[str], log: Path, what: str, alexnet: Path) -> float:
 class NerfstudioMethod:
     """nerfacto or splatfacto through ns-train and the plugin renderer (see the module docstring)."""
 
-    export_format = ExportFormat.NERFSTUDIO
-    mixed_models = MixedModels.PER_FRAME
-    """How the export must hold mixed perspective / fisheye cameras (the plugin reads per-frame models)."""
-
     def __init__(self, config: NerfstudioSettings, env: Path | None = None) -> None:
         self.config = config
         self.name = config.model.value
         self.env = env
         """The nerfstudio environment; None: `nerfstudio_env()` when it is needed."""
-
-    @property
-    def downscales(self) -> tuple[int, ...]:
-        """The `ExportOptions.downscales` the export needs (`images_<n>/` for the training resolution)."""
-        return (self.config.downscale_factor,) if self.config.downscale_factor > 1 else ()
 
     @classmethod
     def from_options(cls, model: str, benchmark: str | None = None, **options: Any) -> NerfstudioMethod:
@@ -300,7 +290,18 @@ class NerfstudioMethod:
             raise NerfstudioError(f"the renderer wrote no image for {shown}; see {work_dir / RENDER_LOG}")
 
 
+def nerfacto(benchmark: str | None = None, **options: Any) -> NerfstudioMethod:
+    """The factory of the `nerfacto` spec: `NerfstudioMethod.from_options("nerfacto", benchmark, **options)`."""
+    return NerfstudioMethod.from_options(NerfstudioModel.NERFACTO.value, benchmark, **options)
+
+
+def splatfacto(benchmark: str | None = None, **options: Any) -> NerfstudioMethod:
+    """The factory of the `splatfacto` spec: `NerfstudioMethod.from_options("splatfacto", benchmark, **options)`."""
+    return NerfstudioMethod.from_options(NerfstudioModel.SPLATFACTO.value, benchmark, **options)
+
+
 NERFSTUDIO_FACTORIES: dict[str, Callable[..., Method]] = {
-    model.value: partial(NerfstudioMethod.from_options, model.value) for model in NerfstudioModel
+    NerfstudioModel.NERFACTO.value: nerfacto,
+    NerfstudioModel.SPLATFACTO.value: splatfacto,
 }
-"""`register_method(name, factory)` for each: `method_by_name("nerfacto", benchmark="BM1")`."""
+"""The factory of each model, by its method name."""

@@ -38,9 +38,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pivot_testbed import jsonio
+from pivot_testbed.bench.methods.builtin.training_views import read_model
 from pivot_testbed.bench.methods.protocol import EvalCamera, write_render
-from pivot_testbed.bench.methods.training_views import read_model
-from pivot_testbed.export.condition import ExportFormat
 from pivot_testbed.export.layout import IMAGES, MANIFEST
 from pivot_testbed.fsutil import atomic_write_text
 from pivot_testbed.geometry.alignment import Similarity
@@ -188,7 +187,6 @@ class OracleMethod:
     """The true world rendered through the condition's cameras (see the module docstring)."""
 
     name = "oracle"
-    export_format = ExportFormat.COLMAP
 
     def __init__(self, ground_truth: str | None = None) -> None:
         self.ground_truth = ground_truth

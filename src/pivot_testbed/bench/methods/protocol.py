@@ -20,7 +20,6 @@ from numpy.typing import NDArray
 from PIL import Image
 from pydantic import ValidationError
 
-from pivot_testbed.export.condition import ExportFormat
 from pivot_testbed.export.layout import EVAL_CAMERAS
 from pivot_testbed.fsutil import atomic_write_bytes, resolve_inside
 from pivot_testbed.jsonio import JsonFileError, read_json
@@ -57,8 +56,7 @@ class Method(Protocol):
     """A reconstruction method the benchmark can train and render."""
 
     name: str
-    export_format: ExportFormat
-    """Which export the method reads."""
+    """Its name in the registry; what it reads and needs is its `MethodSpec` (`registry.method_spec(name)`)."""
 
     def settings(self) -> dict[str, Any]:
         """Everything that changes its results (recorded in the run manifest and the run fingerprint)."""

@@ -1,82 +1,136 @@
-"""Methods by name: `method_by_name("builtin")`. Registration is open, so other modules (the nerfstudio
-methods, a user's plugin) add theirs with `register_method` without this module knowing them.
+"""Methods by name: `method_spec("builtin")` (what it can do), `method_by_name("builtin", **options)` (an instance).
 
-A factory registered with `takes_benchmark=True` also gets the benchmark family a run belongs to
-(`benchmark="BM1"`), for methods whose defaults differ per family (nerfstudio's iterations in PIVOT v1);
-the others are built the same way for every family. One registered with `needs_ground_truth=True` (the
-oracle) runs on synthetic scenes only; the benchmark plan drops it on the others and says so.
+The specs are this project's own list (`PROJECT_METHODS`) and every `MethodSpec` another installed distribution
+names in the entry-point group `pivot_testbed.methods` (docs/methods.md), found on first use. Nothing here
+imports a method: a spec's factory is imported when `method_by_name` builds one.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from pivot_testbed.bench.methods.builtin import BuiltinMethod
-from pivot_testbed.bench.methods.gsplat.method import GsplatMethod
-from pivot_testbed.bench.methods.nerfstudio import NERFSTUDIO_FACTORIES
-from pivot_testbed.bench.methods.oracle import OracleMethod
-from pivot_testbed.bench.methods.protocol import Method
+from pivot_testbed.bench.methods.method_spec import Environment, Gpus, MethodSpec
 
-MethodFactory = Callable[..., Method]
-"""Builds a method from keyword options (e.g. `BuiltinMethod.from_options`)."""
+if TYPE_CHECKING:
+    from importlib.metadata import EntryPoint
 
-_FACTORIES: dict[str, MethodFactory] = {}
-_TAKES_BENCHMARK: set[str] = set()
-_NEEDS_GROUND_TRUTH: set[str] = set()
+    from pivot_testbed.bench.methods.protocol import Method
+
+ENTRY_POINT_GROUP = "pivot_testbed.methods"
+"""`[project.entry-points."pivot_testbed.methods"] NAME = "package.module:SPEC"`: SPEC a `MethodSpec` named NAME."""
+
+PROJECT_METHODS = (
+    MethodSpec("builtin", "pivot_testbed.bench.methods.builtin.method:BuiltinMethod.from_options", "colmap"),
+    MethodSpec(
+        "oracle", "pivot_testbed.bench.methods.oracle:OracleMethod.from_options", "colmap", needs_ground_truth=True
+    ),
+    MethodSpec(
+        "gsplat", "pivot_testbed.bench.methods.gsplat.method:GsplatMethod.from_options", "colmap", gpus=Gpus.WHEN_ASKED
+    ),
+    *(
+        MethodSpec(
+            model,
+            f"pivot_testbed.bench.methods.nerfstudio:{model}",
+            "nerfstudio",
+            mixed_models="per-frame",  # the pivot-data dataparser reads per-frame camera models
+            takes_benchmark=True,  # PIVOT v1's iterations differ per benchmark
+            gpus=Gpus.ALWAYS,
+            environment=Environment.NERFSTUDIO,
+            downscale_setting="downscale_factor",
+        )
+        for model in ("nerfacto", "splatfacto")
+    ),
+)
+"""The methods this package ships."""
+PROJECT_SOURCE = "pivot-testbed's own list"
 
 
-def register_method(
-    name: str,
-    factory: MethodFactory,
-    replace: bool = False,
-    takes_benchmark: bool = False,
-    needs_ground_truth: bool = False,
-) -> None:
-    """Make `method_by_name(name, **options)` call `factory(**options)` (plus `benchmark=` if `takes_benchmark`).
+class MethodRegistryError(ValueError):
+    """An entry point that is no usable spec, or two specs with one name; the message names where each came from."""
 
-    Registering a taken name is an error unless `replace` (so two plugins cannot silently shadow each other).
+
+class UnknownMethodError(ValueError):
+    """No spec has this name; the message lists the known ones."""
+
+
+_specs: dict[str, MethodSpec] | None = None
+"""Every spec by name, found on first use (`_found`)."""
+_sources: dict[str, str] = {}
+"""Where each spec came from, for messages."""
+
+
+def _entry_point_source(entry: EntryPoint) -> str:
+    dist = entry.dist
+    distribution = "an unknown distribution" if dist is None else f"distribution {dist.name} {dist.version}"
+    return f"entry point {entry.name!r} = {entry.value!r} of {distribution} (group {ENTRY_POINT_GROUP})"
+
+
+def _entry_point_spec(entry: EntryPoint) -> MethodSpec:
+    source = _entry_point_source(entry)
+    try:
+        value = entry.load()
+    except Exception as error:  # a plugin's import can fail in any way: say which plugin it was
+        raise MethodRegistryError(f"{source}: cannot load it: {type(error).__name__}: {error}") from error
+    if not isinstance(value, MethodSpec):
+        raise MethodRegistryError(f"{source}: expected a MethodSpec, got {type(value).__name__}")
+    if value.name != entry.name:
+        raise MethodRegistryError(f"{source}: its spec names method {value.name!r}; name the entry point the same")
+    return value
+
+
+def _add(specs: dict[str, MethodSpec], spec: MethodSpec, source: str, replace: bool = False) -> None:
+    if spec.name in specs and not replace:
+        raise MethodRegistryError(f"two methods named {spec.name!r}: from {_sources[spec.name]} and from {source}")
+    specs[spec.name] = spec
+    _sources[spec.name] = source
+
+
+def _found() -> dict[str, MethodSpec]:
+    global _specs
+    if _specs is None:
+        from importlib.metadata import entry_points  # 70 ms: only when a spec is looked up
+
+        specs: dict[str, MethodSpec] = {}
+        _sources.clear()
+        for spec in PROJECT_METHODS:
+            _add(specs, spec, PROJECT_SOURCE)
+        for entry in entry_points(group=ENTRY_POINT_GROUP):
+            _add(specs, _entry_point_spec(entry), _entry_point_source(entry))
+        _specs = specs
+    return _specs
+
+
+def register_method(spec: MethodSpec, replace: bool = False) -> None:
+    """Add a spec in this process only (a notebook, a test); an installed package uses the entry point.
+
+    A taken name is an error unless `replace`, so two plugins cannot silently shadow each other.
     """
-    if not name or name != name.strip():
-        raise ValueError(f"method name must be a non-empty word, got {name!r}")
-    if name in _FACTORIES and not replace:
-        raise ValueError(f"method {name!r} is already registered (pass replace=True to override it)")
-    _FACTORIES[name] = factory
-    _TAKES_BENCHMARK.discard(name)
-    _NEEDS_GROUND_TRUTH.discard(name)
-    if takes_benchmark:
-        _TAKES_BENCHMARK.add(name)
-    if needs_ground_truth:
-        _NEEDS_GROUND_TRUTH.add(name)
-
-
-def needs_ground_truth(name: str) -> bool:
-    """Whether the method registered as `name` runs on synthetic scenes only (it reads their ground truth)."""
-    return name in _NEEDS_GROUND_TRUTH
+    _add(_found(), spec, "register_method", replace)
 
 
 def method_names() -> list[str]:
-    """The registered names, sorted."""
-    return sorted(_FACTORIES)
+    """The known method names, sorted."""
+    return sorted(_found())
+
+
+def method_spec(name: str) -> MethodSpec:
+    """The spec named `name`; UnknownMethodError listing the known methods for any other name."""
+    specs = _found()
+    spec = specs.get(name)
+    if spec is None:
+        raise UnknownMethodError(f"unknown method {name!r}: known methods are {', '.join(sorted(specs))}")
+    return spec
 
 
 def method_by_name(name: str, benchmark: str | None = None, **options: Any) -> Method:
-    """A new instance of the method registered as `name`, configured by `options` (and `benchmark`, the run's
-    family, for a factory that takes it).
+    """A new instance of the method `name`, configured by `options` (and `benchmark`, the run's family, for a
+    spec that `takes_benchmark`).
 
-    Raises ValueError naming the known methods for an unknown name, and passes on the factory's error
-    for an unknown or invalid option.
+    Raises UnknownMethodError for an unknown name, MethodSpecError when the factory cannot be imported, and passes
+    on the factory's ValueError for an unknown or invalid option.
     """
-    factory = _FACTORIES.get(name)
-    if factory is None:
-        raise ValueError(f"unknown method {name!r}: known methods are {', '.join(sorted(_FACTORIES))}")
-    if benchmark is not None and name in _TAKES_BENCHMARK:
+    spec = method_spec(name)
+    factory = spec.load_factory()
+    if benchmark is not None and spec.takes_benchmark:
         return factory(benchmark=benchmark, **options)
     return factory(**options)
-
-
-register_method(BuiltinMethod.name, BuiltinMethod.from_options)
-register_method(OracleMethod.name, OracleMethod.from_options, needs_ground_truth=True)
-register_method(GsplatMethod.name, GsplatMethod.from_options)
-for _name, _factory in NERFSTUDIO_FACTORIES.items():
-    register_method(_name, _factory, takes_benchmark=True)

@@ -18,7 +18,6 @@ from typing import Any
 from pivot_testbed import jsonio
 from pivot_testbed.bench.methods.gsplat.settings import IMPLEMENTATION_VERSION, GsplatSettings
 from pivot_testbed.bench.methods.protocol import EvalCamera, write_render
-from pivot_testbed.export.condition import ExportFormat
 from pivot_testbed.fsutil import atomic_write_text
 
 TRAIN_SUMMARY = "train.json"
@@ -28,7 +27,6 @@ class GsplatMethod:
     """3D Gaussian splatting (see the module docstring); options are the fields of `GsplatSettings`."""
 
     name = "gsplat"
-    export_format = ExportFormat.COLMAP
 
     def __init__(self, settings: GsplatSettings | None = None) -> None:
         self.config = settings or GsplatSettings()
@@ -45,8 +43,8 @@ class GsplatMethod:
         """Train the Gaussians on the export's training images; write them and a summary into `work_dir`."""
         import numpy as np
 
+        from pivot_testbed.bench.methods.builtin.training_views import read_model, read_training_views
         from pivot_testbed.bench.methods.gsplat.train import torch_threads, train_gaussians
-        from pivot_testbed.bench.methods.training_views import read_model, read_training_views
 
         export_dir, work_dir = Path(export_dir), Path(work_dir)
         model = read_model(export_dir)

@@ -30,12 +30,12 @@ import torch
 from numpy.typing import NDArray
 from PIL import Image
 
+from pivot_testbed.bench.methods.builtin.training_views import TrainingView
 from pivot_testbed.bench.methods.gsplat.cameras import PinholeView, pinhole_view, warp, warp_grid
 from pivot_testbed.bench.methods.gsplat.loss import photometric_loss
 from pivot_testbed.bench.methods.gsplat.model import TrainedGaussians, initial_parameters, initial_points
 from pivot_testbed.bench.methods.gsplat.rasterize import rasterize
 from pivot_testbed.bench.methods.gsplat.settings import GsplatSettings
-from pivot_testbed.bench.methods.training_views import TrainingView
 from pivot_testbed.export.images import downscaled_intrinsics
 from pivot_testbed.scene.model import Intrinsics
 

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import torch
 
+from pivot_testbed.bench.methods.builtin.training_views import TrainingView, read_model
 from pivot_testbed.bench.methods.gsplat.method import TRAIN_SUMMARY, GsplatMethod
 from pivot_testbed.bench.methods.gsplat.model import MODEL_FILE, TrainedGaussians, initial_parameters, initial_points
 from pivot_testbed.bench.methods.gsplat.settings import GsplatSettings
@@ -20,10 +21,9 @@ from pivot_testbed.bench.methods.gsplat.train import (
     torch_threads,
     train_gaussians,
 )
-from pivot_testbed.bench.methods.training_views import TrainingView, read_model
 from pivot_testbed.export.images import downscaled_intrinsics
 from pivot_testbed.metrics import psnr
-from tests.bench_methods.gsplat.conftest import FAST
+from tests.bench.methods.gsplat.conftest import FAST
 
 MIN_GAIN_DB = 1.5
 """How far the trained model must beat its own initialisation on the training views (measured: 16.6 -> 18.8 dB)."""

@@ -25,7 +25,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from pivot_testbed.bench.methods.training_views import TrainingView
+from pivot_testbed.bench.methods.builtin.training_views import TrainingView
 from pivot_testbed.geometry.camera import project
 from pivot_testbed.geometry.frames import invert_pose
 

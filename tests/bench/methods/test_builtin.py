@@ -13,9 +13,9 @@ import pytest
 from PIL import Image
 
 from pivot_testbed.bench.methods import BuiltinMethod, EvalCamera, read_eval_cameras
-from pivot_testbed.bench.methods.builtin import TRAIN_SUMMARY, BuiltinSettings
-from pivot_testbed.bench.methods.cloud import PointStage, load_cloud
-from pivot_testbed.bench.methods.sparse import (
+from pivot_testbed.bench.methods.builtin.cloud import PointStage, load_cloud
+from pivot_testbed.bench.methods.builtin.method import TRAIN_SUMMARY, BuiltinSettings
+from pivot_testbed.bench.methods.builtin.sparse import (
     SparseOptions,
     features_key,
     image_digests,
@@ -23,12 +23,12 @@ from pivot_testbed.bench.methods.sparse import (
     matches_key,
     matching_key,
 )
-from pivot_testbed.bench.methods.training_views import read_model
+from pivot_testbed.bench.methods.builtin.training_views import read_model
 from pivot_testbed.export.layout import COLMAP_MODEL, IMAGES
 from pivot_testbed.metrics import psnr
 from pivot_testbed.scene.points import read_points_ply
-from tests.bench_methods.conftest import TrainedRun
-from tests.bench_methods.synthetic import HEIGHT, WIDTH
+from tests.bench.methods.conftest import TrainedRun
+from tests.bench.methods.synthetic import HEIGHT, WIDTH
 
 pytestmark = pytest.mark.slow
 
@@ -241,7 +241,7 @@ def test_an_export_with_nothing_to_reconstruct_still_renders(example_export: Pat
 
 def test_isolated_points_are_dropped_and_surfaces_kept() -> None:
     """A dense grid (a surface) and five points far from anything (floaters): only the floaters go."""
-    from pivot_testbed.bench.methods.builtin import _not_isolated
+    from pivot_testbed.bench.methods.builtin.method import _not_isolated
 
     grid = np.stack(np.meshgrid(np.arange(30.0), np.arange(30.0), [0.0]), axis=-1).reshape(-1, 3) * 0.1
     floaters = np.array([[5.0, 5.0, 5.0], [-4.0, 1.0, 3.0], [1.0, 9.0, -2.0], [8.0, -6.0, 4.0], [0.0, 0.0, 7.0]])

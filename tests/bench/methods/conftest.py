@@ -16,7 +16,7 @@ from pivot_testbed.export import ExportCondition, ExportFormat, ExportOptions, H
 from pivot_testbed.scene.example import example_scene
 from pivot_testbed.scene.io import save_scene
 from pivot_testbed.synth.world import make_world
-from tests.bench_methods.synthetic import SyntheticFrame, render_frames, write_export
+from tests.bench.methods.synthetic import SyntheticFrame, render_frames, write_export
 
 PERTURBATION = {"rotation_deg": 3.0, "shift_m": 1.0}
 """Training-pose error of the MM-like export: about what GPS and a gimbal reading are off by."""

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from pivot_testbed.bench.methods.training_views import TrainingView, read_model, read_training_views
+from pivot_testbed.bench.methods.builtin.training_views import TrainingView, read_model, read_training_views
 from pivot_testbed.export import ExportCondition, ExportFormat, ExportOptions, Holdout, Roles, export_scene
 
 FAST = {"iterations": 14, "downscale": 4, "max_gaussians": 1500, "refine_every": 4, "sh_degree": 1}

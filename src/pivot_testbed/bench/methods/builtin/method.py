@@ -27,14 +27,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pivot_testbed import jsonio
-from pivot_testbed.bench.methods.cloud import PointStage, TrainedCloud, load_cloud, save_cloud
-from pivot_testbed.bench.methods.dense import DenseOptions, dense_points
-from pivot_testbed.bench.methods.environment import EnvironmentOptions, learn_environment
+from pivot_testbed.bench.methods.builtin.cloud import PointStage, TrainedCloud, load_cloud, save_cloud
+from pivot_testbed.bench.methods.builtin.dense import DenseOptions, dense_points
+from pivot_testbed.bench.methods.builtin.environment import EnvironmentOptions, learn_environment
+from pivot_testbed.bench.methods.builtin.sparse import SparseOptions, SparsePoints, triangulate_fixed
+from pivot_testbed.bench.methods.builtin.splat import SplatCloud, SplatOptions, local_spacing, render_splats
+from pivot_testbed.bench.methods.builtin.training_views import TrainingView, read_model, read_training_views
 from pivot_testbed.bench.methods.protocol import EvalCamera, write_render
-from pivot_testbed.bench.methods.sparse import SparseOptions, SparsePoints, triangulate_fixed
-from pivot_testbed.bench.methods.splat import SplatCloud, SplatOptions, local_spacing, render_splats
-from pivot_testbed.bench.methods.training_views import TrainingView, read_model, read_training_views
-from pivot_testbed.export.condition import ExportFormat
 from pivot_testbed.export.layout import IMAGES
 from pivot_testbed.fsutil import atomic_write_text
 
@@ -125,7 +124,6 @@ class BuiltinMethod:
     """Fixed-pose triangulation + plane-sweep stereo + point splatting (see the module docstring)."""
 
     name = "builtin"
-    export_format = ExportFormat.COLMAP
 
     def __init__(self, settings: BuiltinSettings | None = None) -> None:
         self.config = settings or BuiltinSettings()

@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from pivot_testbed.bench.methods.environment import EnvironmentMap, empty_mask, environment_layer
+from pivot_testbed.bench.methods.builtin.environment import EnvironmentMap, empty_mask, environment_layer
 from pivot_testbed.geometry.camera import project
 from pivot_testbed.geometry.frames import invert_pose
 from pivot_testbed.scene.model import Intrinsics
@@ -101,7 +101,7 @@ def splat(
     camera models of `geometry.camera`); the discs are drawn by the compiled `splat_kernel.splat_discs`.
     """
     # Imported here, not with the module: every `pivot` command imports the methods, few render.
-    from pivot_testbed.bench.methods.splat_kernel import splat_discs
+    from pivot_testbed.bench.methods.builtin.splat_kernel import splat_discs
 
     options = options or SplatOptions()
     cam_from_world = invert_pose(np.asarray(world_from_cam, np.float64))

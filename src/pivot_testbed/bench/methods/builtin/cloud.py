@@ -18,7 +18,7 @@ from typing import Any, cast
 import numpy as np
 from numpy.typing import NDArray
 
-from pivot_testbed.bench.methods.environment import EnvironmentMap
+from pivot_testbed.bench.methods.builtin.environment import EnvironmentMap
 from pivot_testbed.fsutil import atomic_write_bytes
 
 POINTS_NPZ = "points.npz"

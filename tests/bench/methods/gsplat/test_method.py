@@ -14,10 +14,10 @@ from typer.testing import CliRunner
 from pivot_testbed.bench.methods.gsplat.method import GsplatMethod
 from pivot_testbed.bench.methods.gsplat.model import MODEL_FILE
 from pivot_testbed.bench.methods.gsplat.settings import IMPLEMENTATION_VERSION, GsplatSettings
-from pivot_testbed.bench.methods.registry import method_by_name, method_names
+from pivot_testbed.bench.methods.registry import method_by_name, method_names, method_spec
 from pivot_testbed.bench.results import DONE_FILE, MANIFEST_FILE, RESULTS_FILE
 from pivot_testbed.cli.main import app
-from tests.bench_methods.gsplat.conftest import FAST
+from tests.bench.methods.gsplat.conftest import FAST
 
 SPEC = """
 name = "gsplat-small"
@@ -37,7 +37,7 @@ def test_registered_with_its_settings_recorded() -> None:
     assert settings["implementation_version"] == IMPLEMENTATION_VERSION
     assert settings["iterations"] == 10 and settings["device"] == "cpu" and settings["refine_cameras"] is False
     assert json.loads(json.dumps(settings)) == settings  # recorded in manifests and fingerprints as JSON
-    assert method.export_format.value == "colmap"
+    assert method_spec("gsplat").export_format == "colmap"
 
 
 @pytest.mark.parametrize(

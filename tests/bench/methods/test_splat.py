@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pivot_testbed.bench.methods.splat import SplatCloud, local_spacing, push_pull, render_splats, splat
+from pivot_testbed.bench.methods.builtin.splat import SplatCloud, local_spacing, push_pull, render_splats, splat
 from pivot_testbed.geometry.camera import project
 from pivot_testbed.scene.enums import CameraModel
 from pivot_testbed.scene.model import Intrinsics

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from pivot_testbed.bench.methods.environment import (
+from pivot_testbed.bench.methods.builtin.environment import (
     EnvironmentOptions,
     empty_mask,
     environment_layer,
     learn_environment,
 )
-from pivot_testbed.bench.methods.splat import SplatCloud, local_spacing, render_splats
-from pivot_testbed.bench.methods.training_views import TrainingView
+from pivot_testbed.bench.methods.builtin.splat import SplatCloud, local_spacing, render_splats
+from pivot_testbed.bench.methods.builtin.training_views import TrainingView
 from pivot_testbed.geometry.frames import look_at
 from pivot_testbed.scene.enums import CameraModel
 from pivot_testbed.scene.model import Intrinsics
