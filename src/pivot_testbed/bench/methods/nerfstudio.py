@@ -30,6 +30,7 @@ from typing import Any, cast
 import numpy as np
 
 from pivot_testbed import jsonio
+from pivot_testbed.bench.methods.options import settings_from_options
 from pivot_testbed.bench.methods.protocol import EvalCamera, Method
 from pivot_testbed.export.layout import TRANSFORMS
 from pivot_testbed.fsutil import atomic_write_text
@@ -175,22 +176,15 @@ class NerfstudioMethod:
         """Build from keyword options: the `NerfstudioSettings` fields, plus `benchmark` (BM1, BM2, BM3) for
         PIVOT v1's iterations when `max_num_iterations` is not given, and `env`. ValueError for an unknown one."""
         env = options.pop("env", None)
-        known = {name for name in NerfstudioSettings.__dataclass_fields__ if name != "model"}
-        unknown = sorted(set(options) - known)
-        if unknown:
-            raise ValueError(f"unknown {model} options {unknown}; known: {sorted(known | {'benchmark', 'env'})}")
         if benchmark is not None and "max_num_iterations" not in options:
             if benchmark not in PIVOT_V1_ITERATIONS:
                 raise ValueError(
                     f"unknown benchmark {benchmark!r}: PIVOT v1 iterations exist for {sorted(PIVOT_V1_ITERATIONS)}"
                 )
             options["max_num_iterations"] = PIVOT_V1_ITERATIONS[benchmark]
-        for name, kind in (("camera_optimizer", CameraOptimizer), ("device", Device)):
-            if name in options:
-                options[name] = kind(options[name])
-        if "extra_args" in options:
-            options["extra_args"] = tuple(options["extra_args"])
-        return cls(NerfstudioSettings(model=NerfstudioModel(model), **options), None if env is None else Path(env))
+        fixed = {"model": NerfstudioModel(model)}
+        settings = settings_from_options(NerfstudioSettings, options, model, fixed, also_known=("benchmark", "env"))
+        return cls(settings, None if env is None else Path(env))
 
     def settings(self) -> dict[str, Any]:
         values = asdict(self.config)

@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 
 from pivot_testbed import jsonio
 from pivot_testbed.bench.methods.builtin.training_views import read_model
+from pivot_testbed.bench.methods.options import settings_from_options
 from pivot_testbed.bench.methods.protocol import EvalCamera, write_render
 from pivot_testbed.export.layout import IMAGES, MANIFEST
 from pivot_testbed.fsutil import atomic_write_text
@@ -183,6 +184,18 @@ def _place(
     return placement, residual_m
 
 
+@dataclass(frozen=True)
+class OracleOptions:
+    """The oracle's one option (it changes where the truth is read from, not the results)."""
+
+    ground_truth: str | None = None
+    """The capture's `ground_truth.json` or its folder; None: the capture the scene's provenance names."""
+
+    def __post_init__(self) -> None:
+        if self.ground_truth is not None and not isinstance(self.ground_truth, str):
+            raise ValueError(f"oracle option 'ground_truth': expected a path, got {self.ground_truth!r}")
+
+
 class OracleMethod:
     """The true world rendered through the condition's cameras (see the module docstring)."""
 
@@ -194,13 +207,7 @@ class OracleMethod:
     @classmethod
     def from_options(cls, **options: Any) -> OracleMethod:
         """`ground_truth`: the capture's `ground_truth.json` or its folder (default: the scene's capture)."""
-        unknown = sorted(set(options) - {"ground_truth"})
-        if unknown:
-            raise ValueError(f"unknown oracle options {unknown}; known: ['ground_truth']")
-        ground_truth = options.get("ground_truth")
-        if ground_truth is not None and not isinstance(ground_truth, str):
-            raise ValueError(f"oracle option 'ground_truth': expected a path, got {ground_truth!r}")
-        return cls(ground_truth)
+        return cls(settings_from_options(OracleOptions, options, "oracle").ground_truth)
 
     def settings(self) -> dict[str, Any]:
         return {"implementation_version": IMPLEMENTATION_VERSION, "sensor_noise": False}

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +33,7 @@ from pivot_testbed.bench.methods.builtin.environment import EnvironmentOptions, 
 from pivot_testbed.bench.methods.builtin.sparse import SparseOptions, SparsePoints, triangulate_fixed
 from pivot_testbed.bench.methods.builtin.splat import SplatCloud, SplatOptions, local_spacing, render_splats
 from pivot_testbed.bench.methods.builtin.training_views import TrainingView, read_model, read_training_views
+from pivot_testbed.bench.methods.options import settings_from_options
 from pivot_testbed.bench.methods.protocol import EvalCamera, write_render
 from pivot_testbed.export.layout import IMAGES
 from pivot_testbed.fsutil import atomic_write_text
@@ -70,19 +71,6 @@ class BuiltinSettings:
             raise ValueError(
                 f"builtin settings: isolated_spacing must be at least 1 (or None), got {self.isolated_spacing}"
             )
-
-
-def _options(kind: type[Any], value: Any, name: str) -> Any:
-    """An options dataclass from itself or a dict of its fields; ValueError naming unknown fields."""
-    if isinstance(value, kind):
-        return value
-    if not isinstance(value, dict):
-        raise ValueError(f"builtin option {name!r}: expected a {kind.__name__} or a dict of its fields")
-    known = {f.name for f in fields(kind)}
-    unknown = sorted(set(value) - known)
-    if unknown:
-        raise ValueError(f"builtin option {name!r}: unknown fields {unknown}; known: {sorted(known)}")
-    return kind(**value)
 
 
 def _radii(xyz: NDArray[np.float64], settings: BuiltinSettings) -> NDArray[np.float64]:
@@ -130,22 +118,10 @@ class BuiltinMethod:
 
     @classmethod
     def from_options(cls, **options: Any) -> BuiltinMethod:
-        """Build from keyword options: `sparse`, `dense` (None to switch it off) and `splat` as dicts of their
-        fields, and the other `BuiltinSettings` fields as values. ValueError for an unknown option."""
-        known = {f.name for f in fields(BuiltinSettings)}
-        unknown = sorted(set(options) - known)
-        if unknown:
-            raise ValueError(f"unknown builtin options {unknown}; known: {sorted(known)}")
-        values = dict(options)
-        if "sparse" in values:
-            values["sparse"] = _options(SparseOptions, values["sparse"], "sparse")
-        if values.get("dense") is not None:
-            values["dense"] = _options(DenseOptions, values["dense"], "dense")
-        if "splat" in values:
-            values["splat"] = _options(SplatOptions, values["splat"], "splat")
-        if values.get("environment") is not None:
-            values["environment"] = _options(EnvironmentOptions, values["environment"], "environment")
-        return cls(BuiltinSettings(**values))
+        """Build from keyword options: `sparse`, `dense` and `environment` (None to switch either off) and `splat`
+        as dicts of their fields, and the other `BuiltinSettings` fields as values. ValueError for an unknown
+        option."""
+        return cls(settings_from_options(BuiltinSettings, options, "builtin"))
 
     def settings(self) -> dict[str, Any]:
         return {"implementation_version": IMPLEMENTATION_VERSION, **asdict(self.config)}

@@ -17,6 +17,8 @@ from dataclasses import dataclass, fields
 from enum import StrEnum
 from typing import Any
 
+from pivot_testbed.bench.methods.options import settings_from_options
+
 IMPLEMENTATION_VERSION = 1
 """Bump when a change alters results, so earlier runs are not mistaken for current ones."""
 MAX_SH_DEGREE = 4
@@ -115,11 +117,7 @@ class GsplatSettings:
     @classmethod
     def from_options(cls, **options: Any) -> GsplatSettings:
         """Settings from keyword options (the field names); ValueError naming an unknown option."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(options) - known)
-        if unknown:
-            raise ValueError(f"unknown gsplat options {unknown}; known: {sorted(known)}")
-        return cls(**options)
+        return settings_from_options(cls, options, "gsplat")
 
     def as_dict(self) -> dict[str, Any]:
         return {
