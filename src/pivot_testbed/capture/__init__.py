@@ -7,6 +7,7 @@ decodes video frames; `dji` holds the readers of DJI's metadata formats.
 
 from pivot_testbed.capture.adapter import (
     AdapterOptions,
+    AdapterSpec,
     CapturedFrame,
     DeviceAdapter,
     TrajectoryFiles,
@@ -16,6 +17,7 @@ from pivot_testbed.capture.adapter import (
 
 __all__ = [
     "AdapterOptions",
+    "AdapterSpec",
     "CapturedFrame",
     "DeviceAdapter",
     "TrajectoryFiles",

@@ -1,20 +1,28 @@
 """The device adapter interface: a trajectory's raw files -> frames with timestamps and raw readings.
 
-A new device is one module that implements `DeviceAdapter` and registers itself under its
-`capture_device` key (the value of that field in `trajectories_metadata.json`), or under a family prefix
-(`register_adapter_family`: ``dji`` takes ``dji`` and every ``dji_<aircraft>``, so any DJI aircraft is
-named as it is without a list to keep up).
+A new device is one module that implements `DeviceAdapter`, and an `AdapterSpec` naming its `capture_device`
+key (the value of that field in `trajectories_metadata.json`) or a family prefix (``dji`` takes ``dji`` and
+every ``dji_<aircraft>``, so any DJI aircraft is named as it is without a list to keep up), and its factory as an
+import string. The specs are `PROJECT_ADAPTERS` and those other distributions declare in the entry-point group
+`pivot_testbed.capture_adapters`; an adapter's module is imported when a key asks for it.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 from typing import Protocol
 
 from pivot_testbed.capture.image_intrinsics import ImageCameraTags
+from pivot_testbed.entry_points import (
+    PluginError,
+    check_import_string,
+    entry_point_source,
+    entry_point_specs,
+    import_object,
+)
 from pivot_testbed.scene.enums import YawSource
 from pivot_testbed.scene.model import GeodeticOrigin, RawReadings, TrajectoryMetadata
 
@@ -111,34 +119,84 @@ class DeviceAdapter(Protocol):
     ) -> TrajectoryFiles: ...
 
 
-_ADAPTERS: dict[str, Callable[[], DeviceAdapter]] = {}
-_FAMILIES: dict[str, Callable[[str], DeviceAdapter]] = {}
+@dataclass(frozen=True)
+class AdapterSpec:
+    """Which `capture_device` keys an adapter reads, and where its factory is (imported when a key asks for it)."""
+
+    capture_device: str
+    factory: str
+    """`package.module:attribute`: called with the trajectory's `capture_device` key, returns a `DeviceAdapter`."""
+    family: bool = False
+    """Also every key `<capture_device>_<name>` (``dji`` takes ``dji_matrice_300``: any aircraft, no list to keep)."""
+
+    def __post_init__(self) -> None:
+        if not self.capture_device or (self.family and "_" in self.capture_device):
+            raise PluginError(
+                f"capture_device must be a non-empty key (a family's without '_'), got {self.capture_device!r}"
+            )
+        check_import_string(self.factory, f"capture_device {self.capture_device!r}: factory")
+
+    def takes(self, capture_device: str) -> bool:
+        if capture_device == self.capture_device:
+            return True
+        family, separator, rest = capture_device.partition("_")
+        return self.family and family == self.capture_device and bool(separator and rest)
+
+    def load(self, capture_device: str) -> DeviceAdapter:
+        factory = import_object(self.factory, f"capture_device {self.capture_device!r}: factory")
+        adapter: DeviceAdapter = factory(capture_device)
+        return adapter
 
 
-def register_adapter(capture_device: str, factory: Callable[[], DeviceAdapter]) -> None:
-    _ADAPTERS[capture_device] = factory
+ENTRY_POINT_GROUP = "pivot_testbed.capture_adapters"
+"""`[project.entry-points."pivot_testbed.capture_adapters"] KEY = "package.module:SPEC"`: SPEC an `AdapterSpec`."""
+
+PROJECT_ADAPTERS = (
+    AdapterSpec("dji", "pivot_testbed.capture.dji.adapter:DjiAdapter", family=True),
+    AdapterSpec("generic", "pivot_testbed.capture.generic:GenericAdapter"),
+)
+"""The adapters this package ships: DJI's formats for every DJI aircraft, and images with a pose CSV."""
+
+_specs: list[AdapterSpec] | None = None
 
 
-def register_adapter_family(prefix: str, factory: Callable[[str], DeviceAdapter]) -> None:
-    """Register `factory(key)` for the key `prefix` itself and every key `<prefix>_<name>`."""
-    _FAMILIES[prefix] = factory
+def _found() -> list[AdapterSpec]:
+    global _specs
+    if _specs is None:
+        specs = list(PROJECT_ADAPTERS)
+        for entry, spec in entry_point_specs(ENTRY_POINT_GROUP, AdapterSpec):
+            if any(s.capture_device == spec.capture_device for s in specs):
+                raise PluginError(f"{entry_point_source(entry)}: capture_device {spec.capture_device!r} is taken")
+            specs.append(spec)
+        _specs = specs
+    return _specs
+
+
+def register_adapter(spec: AdapterSpec) -> None:
+    """Add an adapter in this process only (a notebook, a test); an installed package uses the entry point."""
+    specs = _found()
+    if any(s.capture_device == spec.capture_device for s in specs):
+        raise PluginError(f"capture_device {spec.capture_device!r} is already registered")
+    specs.append(spec)
 
 
 def known_devices() -> str:
     """The accepted keys, for messages: the exact ones and each family as `<prefix>` or `<prefix>_<anything>`."""
-    from pivot_testbed.capture import builtin_adapters  # noqa: F401  (registers the shipped adapters)
-
-    families = [f"{prefix} (or {prefix}_<aircraft>, e.g. {prefix}_matrice_300)" for prefix in sorted(_FAMILIES)]
-    return ", ".join([*families, *sorted(_ADAPTERS)]) or "none"
+    specs = _found()
+    families = [
+        f"{s.capture_device} (or {s.capture_device}_<aircraft>, e.g. {s.capture_device}_matrice_300)"
+        for s in specs
+        if s.family
+    ]
+    exact = sorted(s.capture_device for s in specs if not s.family)
+    return ", ".join([*sorted(families), *exact]) or "none"
 
 
 def adapter_for(capture_device: str) -> DeviceAdapter:
-    """The adapter registered for `capture_device` (error naming the known ones)."""
-    from pivot_testbed.capture import builtin_adapters  # noqa: F401  (registers the shipped adapters)
-
-    if capture_device in _ADAPTERS:
-        return _ADAPTERS[capture_device]()
-    family, separator, rest = capture_device.partition("_")
-    if family in _FAMILIES and (not separator or rest):
-        return _FAMILIES[family](capture_device)
-    raise ValueError(f"unknown capture_device {capture_device!r}: known devices are {known_devices()}")
+    """The adapter for `capture_device` (an exact key before a family's; error naming the known ones)."""
+    specs = _found()
+    exact = [s for s in specs if s.capture_device == capture_device]
+    chosen = exact or [s for s in specs if s.takes(capture_device)]
+    if not chosen:
+        raise ValueError(f"unknown capture_device {capture_device!r}: known devices are {known_devices()}")
+    return chosen[0].load(capture_device)

@@ -1,4 +1,4 @@
-"""Registers the device adapters shipped with the package (imported by `adapter_for`), and recognises them.
+"""Recognises the shipped adapters' trajectory folders (`adapter.PROJECT_ADAPTERS` registers them):
 
 - `DjiAdapter` for the family ``dji``: the key ``dji`` and every ``dji_<aircraft>`` (``dji_drone_mini_4_pro``,
   ``dji_matrice_300``, ``dji_p4_multispectral`` ...): the DJI formats are read alike, so a key names the
@@ -14,12 +14,9 @@ from pathlib import Path
 
 from PIL import ExifTags, Image, UnidentifiedImageError
 
-from pivot_testbed.capture.adapter import known_devices, register_adapter, register_adapter_family
-from pivot_testbed.capture.dji.adapter import DJI_DEVICE_FAMILY, PHOTO_SUFFIXES, DjiAdapter
-from pivot_testbed.capture.generic import GENERIC_DEVICE, POSES_CSV, GenericAdapter
-
-register_adapter_family(DJI_DEVICE_FAMILY, DjiAdapter)
-register_adapter(GENERIC_DEVICE, lambda: GenericAdapter(GENERIC_DEVICE))
+from pivot_testbed.capture.adapter import known_devices
+from pivot_testbed.capture.dji.adapter import DJI_DEVICE_FAMILY, PHOTO_SUFFIXES
+from pivot_testbed.capture.generic import GENERIC_DEVICE, POSES_CSV
 
 
 def _exif_make(path: Path) -> str | None:

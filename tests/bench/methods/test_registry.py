@@ -21,6 +21,7 @@ from pivot_testbed.bench.methods.method_spec import (
 )
 from pivot_testbed.bench.methods.nerfstudio import NERFSTUDIO_FACTORIES
 from pivot_testbed.bench.methods.registry import MethodRegistryError, UnknownMethodError, method_spec
+from pivot_testbed.entry_points import PluginError
 from pivot_testbed.export.condition import ExportFormat, MixedModels
 
 SEEN_BENCHMARKS: list[str] = []
@@ -132,15 +133,15 @@ def test_the_benchmark_family_reaches_only_factories_that_take_it() -> None:
 
 
 def test_a_bad_spec_is_refused_naming_the_field() -> None:
-    with pytest.raises(MethodSpecError, match=r"factory must be 'package\.module:attribute'"):
+    with pytest.raises(PluginError, match=r"method 'x': factory must be 'package\.module:attribute'"):
         MethodSpec("x", "no_colon_here", "colmap")
     with pytest.raises(MethodSpecError, match=r"export_format must be one of \('colmap', 'nerfstudio'\)"):
         MethodSpec("x", "a:b", "ply")  # type: ignore[arg-type]
     with pytest.raises(MethodSpecError, match=r"gpus must be one of \['never', 'always', 'when-asked'\]"):
         MethodSpec("x", "a:b", "colmap", gpus="sometimes")  # type: ignore[arg-type]
-    with pytest.raises(MethodSpecError, match="method 'x': cannot import its factory 'absent_module_xyz:f'"):
+    with pytest.raises(PluginError, match="method 'x': factory: cannot import 'absent_module_xyz:f': No module named"):
         MethodSpec("x", "absent_module_xyz:f", "colmap").load_factory()
-    with pytest.raises(MethodSpecError, match=f"cannot import its factory '{__name__}:nothing'"):
+    with pytest.raises(PluginError, match=f"method 'x': factory: cannot import '{__name__}:nothing'"):
         MethodSpec("x", f"{__name__}:nothing", "colmap").load_factory()
     with pytest.raises(MethodSpecError, match="is not callable"):
         MethodSpec("x", f"{__name__}:NOT_A_SPEC", "colmap").load_factory()
@@ -189,7 +190,7 @@ def test_a_bad_entry_point_names_its_distribution(
     install_distribution(tmp_path, "pivot_broken", {"broken": value}, modules)
     monkeypatch.syspath_prepend(str(tmp_path))
     where = f"entry point 'broken' = '{value}' of distribution pivot_broken 1.0 (group pivot_testbed.methods): "
-    with pytest.raises(MethodRegistryError) as caught:
+    with pytest.raises(PluginError) as caught:
         method_names()
     assert str(caught.value).startswith(where)
     assert caught.match(problem)

@@ -9,11 +9,12 @@ package: its export format and mixed-model policy are the string values of `Expo
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from enum import StrEnum
 from typing import TYPE_CHECKING, Any, Literal, get_args
+
+from pivot_testbed.entry_points import PluginError, check_import_string, import_object
 
 if TYPE_CHECKING:
     from pivot_testbed.bench.methods.protocol import Method
@@ -42,8 +43,8 @@ class Environment(StrEnum):
     """The separate nerfstudio environment (`nerfstudio_env()`), driven through subprocesses."""
 
 
-class MethodSpecError(ValueError):
-    """A spec that cannot be used: a bad field, or a factory that cannot be imported."""
+class MethodSpecError(PluginError):
+    """A spec with a bad field."""
 
 
 @dataclass(frozen=True)
@@ -69,11 +70,7 @@ class MethodSpec:
     def __post_init__(self) -> None:
         if not self.name or self.name != self.name.strip() or any(c in self.name for c in "/\\"):
             raise MethodSpecError(f"method name must be a non-empty word without slashes, got {self.name!r}")
-        module, colon, attribute = self.factory.partition(":")
-        if not colon or not module or not attribute:
-            raise MethodSpecError(
-                f"method {self.name!r}: factory must be 'package.module:attribute', got {self.factory!r}"
-            )
+        check_import_string(self.factory, f"method {self.name!r}: factory")
         for field_name, value, allowed in (
             ("export_format", self.export_format, get_args(ExportFormatName)),
             ("mixed_models", self.mixed_models, get_args(MixedModelsPolicy)),
@@ -90,16 +87,8 @@ class MethodSpec:
                 ) from None
 
     def load_factory(self) -> Callable[..., Method]:
-        """Import the factory; MethodSpecError naming the method and the import string when that fails."""
-        module_name, _, attribute = self.factory.partition(":")
-        try:
-            target: Any = importlib.import_module(module_name)
-            for part in attribute.split("."):
-                target = getattr(target, part)
-        except (ImportError, AttributeError) as error:
-            raise MethodSpecError(
-                f"method {self.name!r}: cannot import its factory {self.factory!r}: {error}"
-            ) from error
+        """Import the factory; PluginError naming the method and the import string when that fails."""
+        target = import_object(self.factory, f"method {self.name!r}: factory")
         if not callable(target):
             raise MethodSpecError(f"method {self.name!r}: its factory {self.factory!r} is not callable")
         factory: Callable[..., Method] = target

@@ -10,10 +10,9 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from pivot_testbed.bench.methods.method_spec import Environment, Gpus, MethodSpec
+from pivot_testbed.entry_points import PluginError, entry_point_source, entry_point_specs
 
 if TYPE_CHECKING:
-    from importlib.metadata import EntryPoint
-
     from pivot_testbed.bench.methods.protocol import Method
 
 ENTRY_POINT_GROUP = "pivot_testbed.methods"
@@ -45,8 +44,8 @@ PROJECT_METHODS = (
 PROJECT_SOURCE = "pivot-testbed's own list"
 
 
-class MethodRegistryError(ValueError):
-    """An entry point that is no usable spec, or two specs with one name; the message names where each came from."""
+class MethodRegistryError(PluginError):
+    """Two specs with one name, or an entry point named otherwise than its spec; the message says where from."""
 
 
 class UnknownMethodError(ValueError):
@@ -59,25 +58,6 @@ _sources: dict[str, str] = {}
 """Where each spec came from, for messages."""
 
 
-def _entry_point_source(entry: EntryPoint) -> str:
-    dist = entry.dist
-    distribution = "an unknown distribution" if dist is None else f"distribution {dist.name} {dist.version}"
-    return f"entry point {entry.name!r} = {entry.value!r} of {distribution} (group {ENTRY_POINT_GROUP})"
-
-
-def _entry_point_spec(entry: EntryPoint) -> MethodSpec:
-    source = _entry_point_source(entry)
-    try:
-        value = entry.load()
-    except Exception as error:  # a plugin's import can fail in any way: say which plugin it was
-        raise MethodRegistryError(f"{source}: cannot load it: {type(error).__name__}: {error}") from error
-    if not isinstance(value, MethodSpec):
-        raise MethodRegistryError(f"{source}: expected a MethodSpec, got {type(value).__name__}")
-    if value.name != entry.name:
-        raise MethodRegistryError(f"{source}: its spec names method {value.name!r}; name the entry point the same")
-    return value
-
-
 def _add(specs: dict[str, MethodSpec], spec: MethodSpec, source: str, replace: bool = False) -> None:
     if spec.name in specs and not replace:
         raise MethodRegistryError(f"two methods named {spec.name!r}: from {_sources[spec.name]} and from {source}")
@@ -88,14 +68,17 @@ def _add(specs: dict[str, MethodSpec], spec: MethodSpec, source: str, replace: b
 def _found() -> dict[str, MethodSpec]:
     global _specs
     if _specs is None:
-        from importlib.metadata import entry_points  # 70 ms: only when a spec is looked up
-
         specs: dict[str, MethodSpec] = {}
         _sources.clear()
         for spec in PROJECT_METHODS:
             _add(specs, spec, PROJECT_SOURCE)
-        for entry in entry_points(group=ENTRY_POINT_GROUP):
-            _add(specs, _entry_point_spec(entry), _entry_point_source(entry))
+        for entry, spec in entry_point_specs(ENTRY_POINT_GROUP, MethodSpec):
+            source = entry_point_source(entry)
+            if spec.name != entry.name:
+                raise MethodRegistryError(
+                    f"{source}: its spec names method {spec.name!r}; name the entry point the same"
+                )
+            _add(specs, spec, source)
         _specs = specs
     return _specs
 
@@ -126,7 +109,7 @@ def method_by_name(name: str, benchmark: str | None = None, **options: Any) -> M
     """A new instance of the method `name`, configured by `options` (and `benchmark`, the run's family, for a
     spec that `takes_benchmark`).
 
-    Raises UnknownMethodError for an unknown name, MethodSpecError when the factory cannot be imported, and passes
+    Raises UnknownMethodError for an unknown name, PluginError when the factory cannot be imported, and passes
     on the factory's ValueError for an unknown or invalid option.
     """
     spec = method_spec(name)
