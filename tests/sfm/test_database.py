@@ -11,7 +11,15 @@ from PIL import Image
 
 from pivot_testbed.scene.enums import CameraModel, IntrinsicsSource
 from pivot_testbed.scene.model import Intrinsics
-from pivot_testbed.sfm.database import SfmCamera, SfmImage, build_database
+from pivot_testbed.sfm.database import (
+    FeatureOptions,
+    PositionPrior,
+    SfmCamera,
+    SfmImage,
+    build_database,
+    database_from_model,
+    write_position_priors,
+)
 
 INTRINSICS = Intrinsics(
     model=CameraModel.PINHOLE, width=96, height=64, params=[80.0, 80.0, 48.0, 32.0], source=IntrinsicsSource.CALIBRATED
@@ -76,3 +84,50 @@ def test_an_image_of_an_unknown_camera_is_refused(tmp_path: Path) -> None:
     images.append(SfmImage("c/0.png", "c_trajectory", None))
     with pytest.raises(ValueError, match=r"image c/0\.png: unknown camera 'c_trajectory'"):
         build_database(tmp_path / "database.db", tmp_path / "images", cameras, images)
+
+
+def test_feature_options_change_only_what_they_name() -> None:
+    default = pycolmap.FeatureExtractionOptions()
+    unchanged = FeatureOptions().pycolmap_options()
+    assert (unchanged.max_image_size, unchanged.sift.peak_threshold) == (
+        default.max_image_size,
+        default.sift.peak_threshold,
+    )
+    chosen = FeatureOptions(max_num_features=512, max_image_size=800, peak_threshold=0.004, num_threads=1)
+    options = chosen.pycolmap_options()
+    assert (options.sift.max_num_features, options.max_image_size, options.sift.peak_threshold) == (512, 800, 0.004)
+    assert options.num_threads == 1
+    with pytest.raises(ValueError, match="peak_threshold must be positive"):
+        FeatureOptions(peak_threshold=0.0)
+
+
+def test_a_database_from_a_model_keeps_its_ids_and_takes_position_priors(tmp_path: Path) -> None:
+    cameras, images = _inputs(tmp_path / "images")
+    build_database(tmp_path / "built.db", tmp_path / "images", cameras, images)
+    built = pycolmap.Database.open(str(tmp_path / "built.db"))
+    model = pycolmap.Reconstruction()
+    try:
+        for camera in built.read_all_cameras():
+            model.add_camera(camera)
+        for rig in built.read_all_rigs():
+            model.add_rig(rig)
+        for frame in built.read_all_frames():
+            model.add_frame(frame)
+        for image in built.read_all_images():
+            model.add_image(image)
+    finally:
+        built.close()
+    database_from_model(tmp_path / "model.db", model)
+    priors = [PositionPrior(image.data_id, np.array([image.image_id, 1.0, 2.0])) for image in model.images.values()]
+    write_position_priors(tmp_path / "model.db", priors)
+    write_position_priors(tmp_path / "model.db", priors)  # replaces, never a second prior per image
+    database = pycolmap.Database.open(str(tmp_path / "model.db"))
+    try:
+        assert sorted((i.image_id, i.name, i.camera_id) for i in database.read_all_images()) == sorted(
+            (i.image_id, i.name, i.camera_id) for i in model.images.values()
+        )
+        assert database.num_keypoints() == 0 and database.num_pose_priors() == len(priors)
+        positions = sorted(tuple(p.position) for p in database.read_all_pose_priors())
+        assert positions == sorted((float(i), 1.0, 2.0) for i in model.images)
+    finally:
+        database.close()

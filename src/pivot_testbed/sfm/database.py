@@ -1,4 +1,8 @@
-"""The COLMAP database: one camera per trajectory, features, and measured positions as priors."""
+"""The COLMAP database toolkit: SIFT features, Cartesian position priors, and a database made from scene cameras
+(`build_database`, for `pivot process`) or from a COLMAP model (`database_from_model`, for the built-in method's
+triangulation at fixed poses). Both callers extract with `FeatureOptions` and write priors with
+`write_position_priors`, so an option has one name and one meaning.
+"""
 
 from __future__ import annotations
 
@@ -31,6 +35,82 @@ class SfmImage:
     prior_position_m: NDArray[np.float64] | None
     """Measured camera centre in the scene's ENU world (metres), or None for no prior."""
     prior_covariance_m2: NDArray[np.float64] | None = None
+
+
+@dataclass(frozen=True)
+class FeatureOptions:
+    """COLMAP's SIFT extraction settings; None leaves pycolmap's default, so each caller states only what it
+    changes (`pivot process`: `max_image_size`; the built-in method: `peak_threshold`)."""
+
+    max_num_features: int = 8192
+    """SIFT features per image at most."""
+    max_image_size: int | None = None
+    """Longest image side (px) features are extracted at; larger images are downscaled first."""
+    peak_threshold: float | None = None
+    """SIFT detection threshold; lower finds more features on low-contrast texture."""
+    num_threads: int = -1
+    """COLMAP's extraction threads (-1: every core)."""
+
+    def __post_init__(self) -> None:
+        if self.max_num_features < 1 or (self.max_image_size is not None and self.max_image_size < 1):
+            raise ValueError("feature options: max_num_features and max_image_size must be at least 1")
+        if self.peak_threshold is not None and self.peak_threshold <= 0:
+            raise ValueError(f"feature options: peak_threshold must be positive, got {self.peak_threshold}")
+
+    def pycolmap_options(self) -> pycolmap.FeatureExtractionOptions:
+        extraction = pycolmap.FeatureExtractionOptions()
+        extraction.num_threads = self.num_threads
+        if self.max_image_size is not None:
+            extraction.max_image_size = self.max_image_size
+        extraction.sift.max_num_features = self.max_num_features
+        if self.peak_threshold is not None:
+            extraction.sift.peak_threshold = self.peak_threshold
+        return extraction
+
+
+@dataclass(frozen=True)
+class PositionPrior:
+    """A measured camera centre for one image of a database (COLMAP's Cartesian `PosePrior`)."""
+
+    data_id: pycolmap.data_t
+    """The image's `data_id` in the database."""
+    position_m: NDArray[np.float64]
+    covariance_m2: NDArray[np.float64] | None = None
+
+
+def write_position_priors(database_path: Path, priors: Sequence[PositionPrior]) -> None:
+    """Replace the database's pose priors by `priors`, in their order (COLMAP refuses a second prior per image)."""
+    database = pycolmap.Database.open(str(database_path))
+    try:
+        database.clear_pose_priors()
+        for entry in priors:
+            prior = pycolmap.PosePrior(
+                corr_data_id=entry.data_id,
+                position=np.asarray(entry.position_m, dtype=np.float64),
+                coordinate_system=pycolmap.PosePriorCoordinateSystem.CARTESIAN,
+            )
+            if entry.covariance_m2 is not None:
+                prior.position_covariance = np.asarray(entry.covariance_m2, dtype=np.float64)
+            database.write_pose_prior(prior)
+    finally:
+        database.close()
+
+
+def database_from_model(database_path: Path, model: pycolmap.Reconstruction) -> None:
+    """A new database with the model's rigs, cameras, frames and images under their own ids (no features)."""
+    database_path.unlink(missing_ok=True)
+    database = pycolmap.Database.open(str(database_path))
+    try:
+        for rig in model.rigs.values():
+            database.write_rig(rig, use_rig_id=True)
+        for camera in model.cameras.values():
+            database.write_camera(camera, use_camera_id=True)
+        for frame in model.frames.values():
+            database.write_frame(frame, use_frame_id=True)
+        for image in model.images.values():
+            database.write_image(image, use_image_id=True)
+    finally:
+        database.close()
 
 
 def colmap_camera(intrinsics: Intrinsics) -> pycolmap.Camera:
@@ -78,10 +158,8 @@ def build_database(
         if image.camera_key not in keys:
             raise ValueError(f"image {image.name}: unknown camera {image.camera_key!r}")
     camera_ids = _register_images(database_path, cameras, images)
-    extraction = pycolmap.FeatureExtractionOptions()
-    extraction.num_threads = num_threads
-    extraction.max_image_size = max_image_size
-    extraction.sift.max_num_features = max_num_features
+    features = FeatureOptions(max_num_features=max_num_features, max_image_size=max_image_size, num_threads=num_threads)
+    extraction = features.pycolmap_options()
     for camera in cameras:
         names = [image.name for image in images if image.camera_key == camera.key]
         if not names:
@@ -133,19 +211,13 @@ def _write_priors(database_path: Path, images: Sequence[SfmImage]) -> None:
     try:
         by_name = {image.name: image for image in database.read_all_images()}
         missing = [image.name for image in images if not database.exists_keypoints(by_name[image.name].image_id)]
-        if missing:
-            raise ValueError(f"COLMAP could not read {len(missing)} image(s), e.g. {missing[0]}")
-        database.clear_pose_priors()
-        for image in images:
-            if image.prior_position_m is None:
-                continue
-            prior = pycolmap.PosePrior(
-                corr_data_id=by_name[image.name].data_id,
-                position=np.asarray(image.prior_position_m, dtype=np.float64),
-                coordinate_system=pycolmap.PosePriorCoordinateSystem.CARTESIAN,
-            )
-            if image.prior_covariance_m2 is not None:
-                prior.position_covariance = np.asarray(image.prior_covariance_m2, dtype=np.float64)
-            database.write_pose_prior(prior)
     finally:
         database.close()
+    if missing:
+        raise ValueError(f"COLMAP could not read {len(missing)} image(s), e.g. {missing[0]}")
+    priors = [
+        PositionPrior(by_name[image.name].data_id, image.prior_position_m, image.prior_covariance_m2)
+        for image in images
+        if image.prior_position_m is not None
+    ]
+    write_position_priors(database_path, priors)

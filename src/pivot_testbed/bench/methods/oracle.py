@@ -1,28 +1,10 @@
 """The oracle: a synthetic scene's own world, rendered through each evaluation camera as it is given.
 
-Why: a method's score mixes two costs, what the condition does to the cameras (wrong poses, wrong
-intrinsics) and what the reconstruction cannot do (holes, blur, surfaces nothing saw). On a synthetic
-scene the world is known, so the second can be taken away: the oracle stands for the true world, placed
-where the condition's training cameras put it, and ray-traces it (`synth.render`) through every
-evaluation camera at the condition's pose and intrinsics. Its delta between two conditions is what their
-camera errors cost when nothing adapts to them (a trained method fits its world to its training cameras
-and absorbs part of them near the training views; how much is what BM2 / BM3 measure). Under TT poses and
-true intrinsics it is the ceiling: what separates a noise-free render from the captured pixels (the
-capture's own noise and compression).
-
-Placement: a reconstruction trained on the condition's poses lives in their frame. `train` fits the
-similarity of the training cameras' centres in the export onto their true centres, which undoes the export's
-normalization and the SfM model's drift as a whole, as a reconstruction would; what stays is each camera's own
-error: its position off the fit, its rotation, its intrinsics. The fit is `align_centres` (Umeyama's rotation,
-the symmetric scale): exactly the inverse of BM2's alignment of the reference evaluation cameras onto the
-training cameras, so the oracle scored at the reference cameras is the true view (Umeyama's own scale would
-leave them off by the measured poses' noise).
-
-It reads more than the export, which is what makes it an oracle: the export manifest names the scene
-(checked against its SHA-256), the scene's provenance names the capture folder (`pivot process` records
-it) whose `ground_truth.json` gives the world, the true poses and the capture's render settings.
-`ground_truth=PATH` names that file or folder when the capture has moved. Real scenes have none and are
-refused.
+It separates what a condition does to the cameras from what a reconstruction cannot do: `train` places the
+true world where the condition's training cameras put it (`align_centres`, the inverse of BM2's reference
+alignment), `render` ray-traces it (`synth.render`) at each evaluation camera's pose and intrinsics. It reads
+the scene and its capture's `ground_truth.json` beyond the export; real scenes are refused. Why, and the
+placement: docs/oracle.md.
 """
 
 from __future__ import annotations

@@ -1,18 +1,8 @@
 """The built-in reconstruction method: fixed-pose COLMAP triangulation + plane-sweep stereo, splatted.
 
-Why it exists: `make demo` and the tests must run every benchmark on two CPU cores in minutes, with a
-method that reconstructs for real and therefore reacts to the conditions the way NeRF / 3DGS do. It
-trusts the export completely, like those methods: poses and intrinsics are held exactly as the condition
-gave them (no bundle adjustment), so measured poses or miscalibrated intrinsics give fewer and misplaced
-points and worse renders, and views far from the training poses see surfaces nothing was reconstructed
-for.
-
-train: SIFT + matching + triangulation at the fixed poses (`sparse`), plane-sweep depth maps of every
-training image at the fixed poses, filtered for multi-view agreement and fused (`dense`), isolated
-points (floaters) dropped, one disc radius per point from the local point spacing, and the background
-colour by direction where the training images see past every point (`environment`); kept as
-`points.npz` / `points.ply` (`cloud`) with a `train.json` summary. render: z-buffered discs + push-pull
-hole filling + the background map (`splat`), one PNG per camera.
+`train`: sparse points at the fixed poses (`sparse`), dense plane-sweep points (`dense`), floaters dropped, disc
+radii from the point spacing, the background by direction (`environment`), kept as `cloud`; `render`: `splat`.
+Why it exists and how it reacts to the conditions: docs/builtin-method.md.
 """
 
 from __future__ import annotations

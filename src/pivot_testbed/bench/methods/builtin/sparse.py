@@ -1,31 +1,9 @@
 """Sparse points by COLMAP at the FIXED training poses: SIFT, matching, triangulation, no pose refinement.
 
-This is COLMAP's `point_triangulator`: the export's model already has every training image registered
-with the pose and intrinsics the condition chose; a fresh database gets the same rigs, cameras, frames and
-images (same ids, same names), SIFT features and verified matches, and `pycolmap.triangulate_points`
-triangulates, merges and completes tracks and refines only the points (`refine_intrinsics=False`, poses
-constant). Wrong poses or intrinsics therefore cannot be corrected here: their rays miss each other, the
-points come out fewer (filtered by reprojection error and triangulation angle) and misplaced, which is
-exactly what the benchmark means to measure.
-
-Matching: exhaustive for small sets; otherwise sequential in capture order (COLMAP sorts by image name,
-and exported names are `<trajectory>__<index>`, so within a trajectory that is capture order) plus
-spatial neighbours from the fixed camera centres (written as Cartesian position priors), which also links
-trajectories.
-
-Cache: features depend only on the training images and the SIFT options; descriptor matches also on the
-matching options, plus the camera centres when spatial matching picks the pairs; verified matches also on
-the cameras (verification uses the intrinsics) and the seed. A benchmark suite trains on the same images
-under several conditions (BM2's pose sources share images and intrinsics, and exhaustive matching ignores
-the poses; BM3's intrinsics share the images and the descriptor matches; BM1 trains on BM2's images and
-more), so each step's result is kept in `$PIVOT_CACHE_DIR/builtin-sparse/`: every image's features
-(`images/<key>.npz`, keyed by the image's bytes and the SIFT options), the database after descriptor
-matching (`matches-<key>.db`) and after verification (`<key>.db`). A run copies back the furthest step
-with its key: a verified database; or a matched one, which gets the run's cameras and is only verified
-(COLMAP's matchers skip the pairs whose descriptor matches a database already holds); or else a new
-database with the stored features of the images that have them, SIFT running on the others only.
-Extraction, matching (on one thread: `MATCHER_THREADS`) and verification are deterministic for a seed, so a
-copy is what the run would have computed.
+COLMAP's `point_triangulator` on a database made from the export's model (`sfm.database`): wrong poses or
+intrinsics cannot be corrected here, so their points come out fewer and misplaced. Exhaustive or sequential +
+spatial matching; each step's result is cached in `$PIVOT_CACHE_DIR/builtin-sparse/` by what it depends on.
+The matching plan and the cache's keys: docs/builtin-method.md.
 """
 
 from __future__ import annotations
@@ -45,6 +23,7 @@ from numpy.typing import NDArray
 from pivot_testbed.fsutil import atomic_open
 from pivot_testbed.geometry.frames import invert_pose
 from pivot_testbed.metrics.weights import cache_dir
+from pivot_testbed.sfm.database import FeatureOptions, PositionPrior, database_from_model, write_position_priors
 from pivot_testbed.sfm.matching import MATCHER_THREADS, MatchingOptions, MatchingPlan, match
 
 CACHE_SUBDIR = "builtin-sparse"
@@ -52,7 +31,7 @@ EXTRACTION_OPTIONS = ("max_num_features", "peak_threshold")
 MATCHING_OPTIONS = (
     "exhaustive_max_images",
     "sequential_overlap",
-    "spatial_neighbours",
+    "spatial_neighbors",
 )
 """With `EXTRACTION_OPTIONS`, the `SparseOptions` fields that change the database after matching (the rest act
 on triangulation)."""
@@ -72,7 +51,7 @@ class SparseOptions:
     not depend on the poses, so every pose condition of a benchmark reuses one matching (the cache)."""
     sequential_overlap: int = 10
     """Neighbours in capture order matched with each image (sequential matching)."""
-    spatial_neighbours: int = 12
+    spatial_neighbors: int = 12
     """Nearest fixed camera centres matched with each image (spatial matching)."""
     min_triangulation_angle_deg: float = 1.0
     """Smallest ray angle to create and keep a point (COLMAP's default is 1.5)."""
@@ -87,8 +66,8 @@ class SparseOptions:
     def __post_init__(self) -> None:
         if self.max_num_features < 64 or self.exhaustive_max_images < 2:
             raise ValueError("sparse options: max_num_features >= 64, exhaustive_max_images >= 2")
-        if self.sequential_overlap < 1 or self.spatial_neighbours < 1:
-            raise ValueError("sparse options: sequential_overlap and spatial_neighbours must be at least 1")
+        if self.sequential_overlap < 1 or self.spatial_neighbors < 1:
+            raise ValueError("sparse options: sequential_overlap and spatial_neighbors must be at least 1")
         if self.peak_threshold <= 0 or self.min_triangulation_angle_deg <= 0 or self.max_reprojection_error_px <= 0:
             raise ValueError("sparse options: thresholds and angles must be positive")
 
@@ -106,44 +85,16 @@ class SparsePoints:
     """Counts and timings: images, keypoints, verified pairs, matching plan, seconds per step."""
 
 
-def _prepare_database(path: Path, model: pycolmap.Reconstruction) -> None:
-    """A new database with the model's rigs, cameras, frames and images under their own ids."""
-    path.unlink(missing_ok=True)
-    database = pycolmap.Database.open(str(path))
-    try:
-        for rig in model.rigs.values():
-            database.write_rig(rig, use_rig_id=True)
-        for camera in model.cameras.values():
-            database.write_camera(camera, use_camera_id=True)
-        for frame in model.frames.values():
-            database.write_frame(frame, use_frame_id=True)
-        for image in model.images.values():
-            database.write_image(image, use_image_id=True)
-    finally:
-        database.close()
-
-
 def _write_position_priors(path: Path, model: pycolmap.Reconstruction) -> float:
     """Each image's fixed camera centre as a Cartesian position prior, replacing any a cached database already
-    holds (COLMAP refuses a second prior for an image); returns the centres' extent."""
-    database = pycolmap.Database.open(str(path))
-    try:
-        database.clear_pose_priors()
-        centres = []
-        for image in model.images.values():
-            cam_from_world = np.eye(4)
-            cam_from_world[:3, :4] = image.cam_from_world().matrix()
-            centre = invert_pose(cam_from_world)[:3, 3]
-            centres.append(centre)
-            prior = pycolmap.PosePrior(
-                corr_data_id=image.data_id,
-                position=centre,
-                coordinate_system=pycolmap.PosePriorCoordinateSystem.CARTESIAN,
-            )
-            database.write_pose_prior(prior)
-    finally:
-        database.close()
-    points = np.asarray(centres)
+    holds; returns the centres' extent."""
+    priors = []
+    for image in model.images.values():
+        cam_from_world = np.eye(4)
+        cam_from_world[:3, :4] = image.cam_from_world().matrix()
+        priors.append(PositionPrior(image.data_id, invert_pose(cam_from_world)[:3, 3]))
+    write_position_priors(path, priors)
+    points = np.asarray([prior.position_m for prior in priors])
     return float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
 
 
@@ -155,7 +106,7 @@ def _match(path: Path, model: pycolmap.Reconstruction, options: SparseOptions, s
     spatial_reach = 2.0 * _write_position_priors(path, model) + 1e-9
     plan_options = MatchingOptions(
         sequential_overlap=options.sequential_overlap,
-        spatial_neighbors=options.spatial_neighbours,
+        spatial_neighbors=options.spatial_neighbors,
         spatial_max_distance=spatial_reach,
     )
     match(path, MatchingPlan.SEQUENTIAL_SPATIAL, plan_options, seed=seed)
@@ -282,14 +233,13 @@ def _extract(
     its features, SIFT runs on the others (COLMAP's extractor reads only the images it is given), and their
     features are stored.
     """
-    _prepare_database(database, model)
+    database_from_model(database, model)
     stored = {i: entry for i, entry in store.items() if entry.is_file()}
     _write_stored_features(database, stored)
     missing = [i for i in sorted(model.images) if i not in stored]
     if missing:
-        extraction = pycolmap.FeatureExtractionOptions()
-        extraction.sift.max_num_features = options.max_num_features
-        extraction.sift.peak_threshold = options.peak_threshold
+        features = FeatureOptions(max_num_features=options.max_num_features, peak_threshold=options.peak_threshold)
+        extraction = features.pycolmap_options()
         pycolmap.extract_features(
             str(database),
             str(image_dir),
