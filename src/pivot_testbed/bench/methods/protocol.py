@@ -19,7 +19,6 @@ from numpy.typing import NDArray
 from PIL import Image
 
 from pivot_testbed.documents import DocumentError, read_document
-from pivot_testbed.export.condition import ExportFormat
 from pivot_testbed.export.eval_cameras import EvalCamerasDocument, camera_named
 from pivot_testbed.export.layout import EVAL_CAMERAS
 from pivot_testbed.fsutil import atomic_write_bytes, resolve_inside
@@ -51,8 +50,7 @@ class Method(Protocol):
     """A reconstruction method the benchmark can train and render."""
 
     name: str
-    export_format: ExportFormat
-    """Which export the method reads."""
+    """Its name in the registry; what it reads and needs is its `MethodSpec` (`registry.method_spec(name)`)."""
 
     def settings(self) -> dict[str, Any]:
         """Everything that changes its results (recorded in the run manifest and the run fingerprint)."""

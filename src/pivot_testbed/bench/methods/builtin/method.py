@@ -1,25 +1,15 @@
 """The built-in reconstruction method: fixed-pose COLMAP triangulation + plane-sweep stereo, splatted.
 
-Why it exists: `make demo` and the tests must run every benchmark on two CPU cores in minutes, with a
-method that reconstructs for real and therefore reacts to the conditions the way NeRF / 3DGS do. It
-trusts the export completely, like those methods: poses and intrinsics are held exactly as the condition
-gave them (no bundle adjustment), so measured poses or miscalibrated intrinsics give fewer and misplaced
-points and worse renders, and views far from the training poses see surfaces nothing was reconstructed
-for.
-
-train: SIFT + matching + triangulation at the fixed poses (`sparse`), plane-sweep depth maps of every
-training image at the fixed poses, filtered for multi-view agreement and fused (`dense`), isolated
-points (floaters) dropped, one disc radius per point from the local point spacing, and the background
-colour by direction where the training images see past every point (`environment`); kept as
-`points.npz` / `points.ply` (`cloud`) with a `train.json` summary. render: z-buffered discs + push-pull
-hole filling + the background map (`splat`), one PNG per camera.
+`train`: sparse points at the fixed poses (`sparse`), dense plane-sweep points (`dense`), floaters dropped, disc
+radii from the point spacing, the background by direction (`environment`), kept as `cloud`; `render`: `splat`.
+Why it exists and how it reacts to the conditions: docs/builtin-method.md.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -27,14 +17,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pivot_testbed import jsonio
-from pivot_testbed.bench.methods.cloud import PointStage, TrainedCloud, load_cloud, save_cloud
-from pivot_testbed.bench.methods.dense import DenseOptions, dense_points
-from pivot_testbed.bench.methods.environment import EnvironmentOptions, learn_environment
+from pivot_testbed.bench.methods.builtin.cloud import PointStage, TrainedCloud, load_cloud, save_cloud
+from pivot_testbed.bench.methods.builtin.dense import DenseOptions, dense_points
+from pivot_testbed.bench.methods.builtin.environment import EnvironmentOptions, learn_environment
+from pivot_testbed.bench.methods.builtin.sparse import SparseOptions, SparsePoints, triangulate_fixed
+from pivot_testbed.bench.methods.builtin.splat import SplatCloud, SplatOptions, local_spacing, render_splats
+from pivot_testbed.bench.methods.builtin.training_views import TrainingView, read_model, read_training_views
+from pivot_testbed.bench.methods.options import settings_from_options
 from pivot_testbed.bench.methods.protocol import EvalCamera, write_render
-from pivot_testbed.bench.methods.sparse import SparseOptions, SparsePoints, triangulate_fixed
-from pivot_testbed.bench.methods.splat import SplatCloud, SplatOptions, local_spacing, render_splats
-from pivot_testbed.bench.methods.training_views import TrainingView, read_model, read_training_views
-from pivot_testbed.export.condition import ExportFormat
 from pivot_testbed.export.layout import IMAGES
 from pivot_testbed.fsutil import atomic_write_text
 
@@ -71,19 +61,6 @@ class BuiltinSettings:
             raise ValueError(
                 f"builtin settings: isolated_spacing must be at least 1 (or None), got {self.isolated_spacing}"
             )
-
-
-def _options(kind: type[Any], value: Any, name: str) -> Any:
-    """An options dataclass from itself or a dict of its fields; ValueError naming unknown fields."""
-    if isinstance(value, kind):
-        return value
-    if not isinstance(value, dict):
-        raise ValueError(f"builtin option {name!r}: expected a {kind.__name__} or a dict of its fields")
-    known = {f.name for f in fields(kind)}
-    unknown = sorted(set(value) - known)
-    if unknown:
-        raise ValueError(f"builtin option {name!r}: unknown fields {unknown}; known: {sorted(known)}")
-    return kind(**value)
 
 
 def _radii(xyz: NDArray[np.float64], settings: BuiltinSettings) -> NDArray[np.float64]:
@@ -125,29 +102,16 @@ class BuiltinMethod:
     """Fixed-pose triangulation + plane-sweep stereo + point splatting (see the module docstring)."""
 
     name = "builtin"
-    export_format = ExportFormat.COLMAP
 
     def __init__(self, settings: BuiltinSettings | None = None) -> None:
         self.config = settings or BuiltinSettings()
 
     @classmethod
     def from_options(cls, **options: Any) -> BuiltinMethod:
-        """Build from keyword options: `sparse`, `dense` (None to switch it off) and `splat` as dicts of their
-        fields, and the other `BuiltinSettings` fields as values. ValueError for an unknown option."""
-        known = {f.name for f in fields(BuiltinSettings)}
-        unknown = sorted(set(options) - known)
-        if unknown:
-            raise ValueError(f"unknown builtin options {unknown}; known: {sorted(known)}")
-        values = dict(options)
-        if "sparse" in values:
-            values["sparse"] = _options(SparseOptions, values["sparse"], "sparse")
-        if values.get("dense") is not None:
-            values["dense"] = _options(DenseOptions, values["dense"], "dense")
-        if "splat" in values:
-            values["splat"] = _options(SplatOptions, values["splat"], "splat")
-        if values.get("environment") is not None:
-            values["environment"] = _options(EnvironmentOptions, values["environment"], "environment")
-        return cls(BuiltinSettings(**values))
+        """Build from keyword options: `sparse`, `dense` and `environment` (None to switch either off) and `splat`
+        as dicts of their fields, and the other `BuiltinSettings` fields as values. ValueError for an unknown
+        option."""
+        return cls(settings_from_options(BuiltinSettings, options, "builtin"))
 
     def settings(self) -> dict[str, Any]:
         return {"implementation_version": IMPLEMENTATION_VERSION, **asdict(self.config)}
