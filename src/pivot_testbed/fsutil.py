@@ -1,6 +1,7 @@
-"""Atomic writes: a stage that is cut off leaves the previous file or none, never half of one.
+"""The file-system utilities every stage shares: atomic writes, placing files, hashing them, the cache folder.
 
-Folders likewise (`staged_folder`): one is built in a hidden sibling `.<name>.*.partial` (removed on any
+Atomic writes: a stage that is cut off leaves the previous file or none, never half of one. Folders
+likewise (`staged_folder`): one is built in a hidden sibling `.<name>.*.partial` (removed on any
 exception), then renamed into place; with `overwrite`, an existing folder is moved aside first and
 removed only after the new one is in place.
 """
@@ -8,12 +9,16 @@ removed only after the new one is in place.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import os
 import shutil
 import tempfile
 from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import IO
+from typing import IO, Final
+
+CACHE_ENV: Final = "PIVOT_CACHE_DIR"
+"""Names the cache folder (LPIPS weights, pose refits, the built-in method's sparse models) when set."""
 
 
 def _current_umask() -> int:
@@ -98,16 +103,42 @@ def link_or_copy(source: str | os.PathLike[str], target: str | os.PathLike[str])
     """Hard-link `source` at `target`, else copy it (another file system, links not allowed); True if linked.
 
     `source` is resolved first and must be a regular file: a symlink is never linked itself (`os.link` would
-    link the symlink, whose target the reader then follows), and a FIFO or device is refused.
+    link the symlink, whose target the reader then follows), and a FIFO or device is refused. The link or
+    copy is made under a temporary name beside `target` and renamed over it, so an existing `target` is
+    replaced and a cut-off copy never stands at `target`.
     """
     source = regular_file(Path(source), str(source))
-    Path(target).parent.mkdir(parents=True, exist_ok=True)
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.with_name(f".{target.name}.tmp")
+    tmp.unlink(missing_ok=True)
     try:
-        os.link(source, target)
-        return True
+        os.link(source, tmp)
+        linked = True
     except OSError:
-        shutil.copy2(source, target)
-        return False
+        shutil.copy2(source, tmp)
+        linked = False
+    os.replace(tmp, target)
+    return linked
+
+
+def file_sha256(path: str | os.PathLike[str]) -> str:
+    """The SHA-256 of a file's bytes, hexadecimal (read in 1 MiB blocks, so a large file is never held whole)."""
+    digest = hashlib.sha256()
+    with Path(path).open("rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def cache_dir() -> Path:
+    """The pivot-testbed cache folder: `$PIVOT_CACHE_DIR`, else `$XDG_CACHE_HOME/pivot-testbed`,
+    else `~/.cache/pivot-testbed`. It is not created here."""
+    if explicit := os.environ.get(CACHE_ENV):
+        return Path(explicit)
+    if xdg := os.environ.get("XDG_CACHE_HOME"):
+        return Path(xdg) / "pivot-testbed"
+    return Path.home() / ".cache" / "pivot-testbed"
 
 
 def _resolved(path: Path, where: str) -> Path:

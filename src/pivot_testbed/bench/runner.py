@@ -36,7 +36,7 @@ from pivot_testbed.export.api import ExportResult, export_scene
 from pivot_testbed.export.condition import ExportCondition, ExportOptions, Holdout, MixedModels, Roles
 from pivot_testbed.export.normalization import Normalization, compute_normalization
 from pivot_testbed.export.split import FrameSplit, PlannedFrame
-from pivot_testbed.fsutil import atomic_write_text, check_output_folder
+from pivot_testbed.fsutil import atomic_write_text, check_output_folder, file_sha256
 from pivot_testbed.metrics import ImageMetrics, MetricSettings
 from pivot_testbed.scene.conditions import PoseCondition, select_pose
 from pivot_testbed.scene.enums import UnregisteredPolicy
@@ -50,10 +50,6 @@ class RunOutcome:
     folder: Path
     skipped: bool
     seconds: float
-
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def _git_commit() -> str | None:
@@ -83,7 +79,7 @@ def fingerprint(plan: RunPlan, method: Method, metrics: MetricSettings) -> str:
         "spec": plan.spec.model_dump(mode="json"),
         "method": method.settings(),
         "metrics": metrics.as_dict(),
-        "scene": _sha256(scene_file(plan.scene_dir)),
+        "scene": file_sha256(scene_file(plan.scene_dir)),
     }
     if plan.condition.fits_poses_to_intrinsics and not plan.condition.reuses_poses:
         document["pose_refit_version"] = REFIT_VERSION
@@ -241,8 +237,8 @@ def run_one(plan: RunPlan, run_root: Path, normalization: Normalization, metric_
         "spec": plan.spec.model_dump(mode="json"),
         "package": f"pivot-testbed {__version__}",
         "git_commit": _git_commit(),
-        "scene": {"path": str(plan.scene_dir), "scene_json_sha256": _sha256(scene_file(plan.scene_dir))},
-        "images_sha256": {c.id: _sha256(export.out / c.image) for c in cameras},
+        "scene": {"path": str(plan.scene_dir), "scene_json_sha256": file_sha256(scene_file(plan.scene_dir))},
+        "images_sha256": {c.id: file_sha256(export.out / c.image) for c in cameras},
         "method": {"name": method.name, **method.settings()},
         "metrics": metrics.as_dict(),
         "chamfer": params.as_dict() | {"pose_source": "as the condition chose, in the scene's ENU world"},

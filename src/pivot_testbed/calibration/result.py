@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 from pivot_testbed.calibration.coverage import Coverage
 from pivot_testbed.calibration.fit import CalibrationModel, CameraFit
-from pivot_testbed.compat.v1_calibration import PIXEL_CENTRE_OFFSET
+from pivot_testbed.geometry.camera_models import PIXEL_CENTRE_OFFSET
 from pivot_testbed.scene.enums import CameraModel, IntrinsicsSource
 from pivot_testbed.scene.model import Intrinsics
 

@@ -56,11 +56,9 @@ from typing import Any
 
 from pivot_testbed import jsonio
 from pivot_testbed.fsutil import atomic_write_text
+from pivot_testbed.geometry.camera_models import PIXEL_CENTRE_OFFSET
 from pivot_testbed.scene.enums import CameraModel, CaptureMode, IntrinsicsSource, LensType
 from pivot_testbed.scene.model import Intrinsics
-
-PIXEL_CENTRE_OFFSET = 0.5
-"""COLMAP principal point minus OpenCV (v1) principal point, pixels, on both axes."""
 
 V1_CAMERA_TYPES: dict[str, tuple[str, ...]] = {
     "OPENCV": ("k1", "k2", "p1", "p2", "k3"),

@@ -20,9 +20,10 @@ Conversions (v1 -> scene model):
 Kept: the trajectory metadata (typed), v1's other trajectory fields and its scalar scene fields as
 recorded (under `provenance.pivot_v1`), and every v1 file except the images (scene_data.json, the point
 cloud, `PYCOLMAP_soft_prior/`), verbatim, under `pivot_v1/` (hard-linked where possible). Statistics,
-pose errors and Chamfer matrices are recomputed by `process.stats_stage` (our definitions), with
-v1's sparse point count, mean reprojection error and track length taken as recorded; v1's own Chamfer
-numbers are stored beside ours as `DistanceMatrix(computed_by="pivot_v1")`.
+pose errors and Chamfer matrices are recomputed by `scene.stats` and `distance.scene_matrix` (our
+definitions, as `pivot process` computes them), with v1's sparse point count, mean reprojection error
+and track length taken as recorded; v1's own Chamfer numbers are stored beside ours as
+`DistanceMatrix(computed_by="pivot_v1")`.
 
 The geodetic origin of v1's NED world is not in `scene_data.json`: without `origin` the scene gets
 `PLACEHOLDER_ORIGIN` and `provenance.pivot_v1.origin_known = false` (local geometry is exact either way;
@@ -31,7 +32,6 @@ only conversions to latitude / longitude need the real origin).
 
 from __future__ import annotations
 
-import hashlib
 import math
 import shutil
 from dataclasses import dataclass
@@ -54,15 +54,15 @@ from pivot_testbed.compat.v1_scene import (
     V1Trajectory,
     read_v1_scene,
 )
-from pivot_testbed.distance.scene_matrix import scene_translation_scale_m
-from pivot_testbed.fsutil import check_target, link_or_copy, staged_folder
+from pivot_testbed.distance.scene_matrix import scene_translation_scale_m, with_distances
+from pivot_testbed.fsutil import check_target, file_sha256, link_or_copy, staged_folder
 from pivot_testbed.geometry.frames import ENU_FROM_NED, enu_from_ned_pose, invert_pose, opencv_from_opengl_pose
 from pivot_testbed.geometry.rotations import geodesic_angle_deg
-from pivot_testbed.process.stats_stage import run_stats_stage
 from pivot_testbed.scene.enums import CameraModel, IntrinsicsSource, PoseSource
 from pivot_testbed.scene.io import save_scene
 from pivot_testbed.scene.model import DistanceMatrix, Frame, GeodeticOrigin, Intrinsics, Pose, Scene, Trajectory
 from pivot_testbed.scene.points import PointCloud, read_points_ply, write_points_ply
+from pivot_testbed.scene.stats import with_statistics
 
 PLACEHOLDER_ORIGIN = GeodeticOrigin(latitude_deg=0.0, longitude_deg=0.0, height_m=0.0)
 """The origin stored when the real one is not given (flagged by `provenance.pivot_v1.origin_known`)."""
@@ -249,7 +249,7 @@ def convert_v1_scene(v1: V1Scene, name: str, origin: GeodeticOrigin | None = Non
         "package": f"pivot-testbed {__version__}",
         "pivot_v1": {
             "source": str(v1.folder.resolve()),
-            "scene_data_sha256": hashlib.sha256(v1.file.read_bytes()).hexdigest(),
+            "scene_data_sha256": file_sha256(v1.file),
             "files": V1_FILES_DIR,
             "origin_known": origin is not None,
             "conventions": "v1: NED world, OpenGL camera axes, OpenCV principal point in the calibration; "
@@ -277,7 +277,7 @@ def convert_v1_scene(v1: V1Scene, name: str, origin: GeodeticOrigin | None = Non
     )
     if not any(frame.registered for frame in scene.frames()):
         raise V1SceneError(f"{v1.file}: no frame has a colmap_pose_c2w (nothing was registered)")
-    scene = run_stats_stage(scene)
+    scene = with_distances(with_statistics(scene))
     recorded = _recorded_distances(v1, _v1_scale_t_m(v1, scene))
     agreement = _agreement(scene.distances, recorded)
     provenance = scene.provenance

@@ -7,15 +7,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from pivot_testbed.distance.chamfer import ChamferParams, FloatArray, PoseSet, Variant, chamfer_matrices
+from pivot_testbed.geometry.arrays import aabb_diagonal_m as aabb_diagonal_m  # the scene's s_t is one
 from pivot_testbed.scene.enums import PoseSource
 from pivot_testbed.scene.model import DistanceMatrix, Scene, Trajectory
-
-
-def aabb_diagonal_m(centres_m: FloatArray) -> float:
-    """Diagonal of the axis-aligned bounding box of (N, 3) points, metres."""
-    if len(centres_m) == 0:
-        raise ValueError("cannot take the bounding box of no camera centres")
-    return float(np.linalg.norm(centres_m.max(axis=0) - centres_m.min(axis=0)))
 
 
 def scene_translation_scale_m(scene: Scene) -> float:
@@ -100,3 +94,13 @@ def scene_distances(
     if not groups:
         raise ValueError(f"scene {scene.name!r}: no trajectory has at least k = {k} frames with a {source.value} pose")
     return SceneDistances(source, params, names, chamfer_matrices(groups, params), skipped)
+
+
+def with_distances(scene: Scene) -> Scene:
+    """A validated copy of `scene` whose stored `distances` are its t / r / tr matrices for optimized and
+    measured poses, at the default parameters (k = 1, the scene's s_t, s_r = 180 degrees, weights 0.5 / 0.5)."""
+    out = scene.model_copy(deep=True)
+    out.distances = []
+    for source in (PoseSource.OPTIMIZED, PoseSource.MEASURED):
+        out.distances.extend(scene_distances(out, source=source).to_records())
+    return Scene.model_validate(out.model_dump())

@@ -10,7 +10,6 @@ write into a staging folder (`staging`) the images, the format's files (`transfo
 
 from __future__ import annotations
 
-import hashlib
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,7 +37,7 @@ from pivot_testbed.export.nerfstudio import CameraModelPlan, plan_camera_models,
 from pivot_testbed.export.normalization import Normalization, compute_normalization
 from pivot_testbed.export.split import FrameSplit, SplitPlan, plan_split
 from pivot_testbed.export.undistort import Undistortion, undistort_image, undistortion_for
-from pivot_testbed.fsutil import check_output_folder, check_target, staged_folder
+from pivot_testbed.fsutil import check_output_folder, check_target, file_sha256, staged_folder
 from pivot_testbed.scene.enums import CameraModel
 from pivot_testbed.scene.io import frame_image_paths, load_scene, scene_file, scene_file_path
 from pivot_testbed.scene.model import Intrinsics, Scene
@@ -217,7 +216,7 @@ def export_scene(
                 }
         _dump(staging / EVAL_CAMERAS, eval_cameras_document(frames, options.downscales, header))
         manifest = manifest_document(
-            scene=SceneReference(scene.name, hashlib.sha256(file.read_bytes()).hexdigest(), str(scene_dir.resolve())),
+            scene=SceneReference(scene.name, file_sha256(file), str(scene_dir.resolve())),
             options=options,
             plan=plan,
             normalization=normalization,

@@ -1,12 +1,13 @@
-"""Pure geometry: frames, rotations, geodesy, DJI attitude, pose errors, alignment, camera models.
+"""Pure geometry, below the scene model: frames, rotations, geodesy, DJI attitude, pose errors, alignment,
+COLMAP camera models (`project`, `unproject`, `pixel_rays` take any `CameraIntrinsics`).
 
-Conventions (DESIGN.md): poses are `world_from_cam` 4x4 matrices in a local East-North-Up world
+Conventions (README): poses are `world_from_cam` 4x4 matrices in a local East-North-Up world
 (metres) with OpenCV camera axes (x right, y down, z forward); radians inside, degrees where a name
 says `_deg`.
 """
 
 from pivot_testbed.geometry.alignment import DEGENERATE_RTOL, Similarity, umeyama
-from pivot_testbed.geometry.arrays import finite_1d
+from pivot_testbed.geometry.arrays import aabb_diagonal_m, finite_1d
 from pivot_testbed.geometry.camera import (
     UNDISTORT_TOLERANCE,
     distort_normalized,
@@ -17,6 +18,13 @@ from pivot_testbed.geometry.camera import (
     unproject,
 )
 from pivot_testbed.geometry.camera_alignment import align_centres
+from pivot_testbed.geometry.camera_models import (
+    PIXEL_CENTRE_OFFSET,
+    CameraIntrinsics,
+    CameraModel,
+    PixelCamera,
+    focal_and_centre,
+)
 from pivot_testbed.geometry.dji import (
     FRD_FROM_CAM,
     dji_angles_from_rotation,
@@ -43,7 +51,13 @@ from pivot_testbed.geometry.frames import (
     opencv_from_opengl_pose,
     opengl_from_opencv_pose,
 )
-from pivot_testbed.geometry.geodesy import enu_from_geodetic, enu_rotation, geodetic_from_enu, reexpress_poses
+from pivot_testbed.geometry.geodesy import (
+    EnuOrigin,
+    enu_from_geodetic,
+    enu_rotation,
+    geodetic_from_enu,
+    reexpress_poses,
+)
 from pivot_testbed.geometry.rotations import geodesic_angle_deg, geodesic_angle_rad, wrap_deg
 
 __all__ = [
@@ -51,11 +65,17 @@ __all__ = [
     "ENU_FROM_NED",
     "FRD_FROM_CAM",
     "OPENGL_FROM_OPENCV_CAM",
+    "PIXEL_CENTRE_OFFSET",
     "POSE_ERROR_FIELDS",
     "UNDISTORT_TOLERANCE",
+    "CameraIntrinsics",
+    "CameraModel",
+    "EnuOrigin",
+    "PixelCamera",
     "PoseErrorArrays",
     "Similarity",
     "Summary",
+    "aabb_diagonal_m",
     "align_centres",
     "distort_normalized",
     "dji_angles_from_rotation",
@@ -64,6 +84,7 @@ __all__ = [
     "enu_from_ned_pose",
     "enu_rotation",
     "finite_1d",
+    "focal_and_centre",
     "geodesic_angle_deg",
     "geodesic_angle_rad",
     "geodetic_from_enu",

@@ -1,4 +1,4 @@
-"""Input checks shared by the geometry functions."""
+"""Input checks shared by the geometry functions, and the bounding-box size of a point set."""
 
 from __future__ import annotations
 
@@ -14,3 +14,10 @@ def finite_1d(name: str, values: ArrayLike) -> NDArray[np.float64]:
     if not np.all(np.isfinite(array)):
         raise ValueError(f"{name} has a non-finite value")
     return array
+
+
+def aabb_diagonal_m(centres_m: NDArray[np.float64]) -> float:
+    """Diagonal of the axis-aligned bounding box of (N, 3) points, metres."""
+    if len(centres_m) == 0:
+        raise ValueError("cannot take the bounding box of no camera centres")
+    return float(np.linalg.norm(centres_m.max(axis=0) - centres_m.min(axis=0)))

@@ -3,9 +3,10 @@
 Frames and units: points are in the camera frame with OpenCV axes (x right, y down, z forward), in any
 length unit; "normalized" coordinates are (x / z, y / z); pixels follow COLMAP: the centre of the
 top-left pixel is (0.5, 0.5) and the image covers [0, width) x [0, height). (OpenCV puts that centre at
-(0, 0): COLMAP u = OpenCV u + 0.5.)
+(0, 0): COLMAP u = OpenCV u + `PIXEL_CENTRE_OFFSET`.)
 
-Models and their distortion (parameters in COLMAP order, as `Intrinsics.params` stores them):
+A camera is anything with a COLMAP `model`, `width`, `height` and `params` (`camera_models.CameraIntrinsics`:
+the scene's `Intrinsics` is one). Models and their distortion (parameters in COLMAP order):
 
 - `SIMPLE_PINHOLE` (f cx cy), `PINHOLE` (fx fy cx cy): none.
 - `SIMPLE_RADIAL` (f cx cy k), `RADIAL` (f cx cy k1 k2), `OPENCV` (fx fy cx cy k1 k2 p1 p2),
@@ -32,8 +33,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pivot_testbed.scene.enums import CameraModel
-from pivot_testbed.scene.model import Intrinsics
+from pivot_testbed.geometry.camera_models import (
+    PIXEL_CENTRE_OFFSET,
+    CameraIntrinsics,
+    CameraModel,
+    PixelCamera,
+    focal_and_centre,
+)
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -143,7 +149,7 @@ def _distortion(model: CameraModel, params: tuple[float, ...]) -> _Distortion:
     return _Distortion(fisheye=False, coefficients=coefficients, limit=limit)
 
 
-def _distortion_of(intrinsics: Intrinsics) -> _Distortion:
+def _distortion_of(intrinsics: CameraIntrinsics) -> _Distortion:
     return _distortion(intrinsics.model, tuple(intrinsics.params))
 
 
@@ -178,7 +184,7 @@ def _fisheye_scale(coefficients: tuple[float, ...], rho: FloatArray, z: FloatArr
     return np.where(safe, theta_d / np.where(safe, rho, 1.0), 1.0 / z)
 
 
-def distort_normalized(intrinsics: Intrinsics, normalized: NDArray[np.floating[Any]]) -> FloatArray:
+def distort_normalized(intrinsics: CameraIntrinsics, normalized: NDArray[np.floating[Any]]) -> FloatArray:
     """Apply the model's distortion to normalized coordinates (x/z, y/z), (N, 2) -> (N, 2).
 
     For `OPENCV_FISHEYE` the result is θ_d (x, y) / r with θ = atan(r), as COLMAP defines it. Points
@@ -242,7 +248,7 @@ def _brown_undistort(distortion: _Distortion, xd: FloatArray, yd: FloatArray) ->
     return np.where(ok, x, np.nan), np.where(ok, y, np.nan)
 
 
-def undistort_normalized(intrinsics: Intrinsics, distorted: NDArray[np.floating[Any]]) -> FloatArray:
+def undistort_normalized(intrinsics: CameraIntrinsics, distorted: NDArray[np.floating[Any]]) -> FloatArray:
     """Invert `distort_normalized`: distorted normalized coordinates (N, 2) -> undistorted (N, 2).
 
     Iterative (Newton), converged to a residual below `UNDISTORT_TOLERANCE` (1e-12) in normalized units.
@@ -264,11 +270,12 @@ def undistort_normalized(intrinsics: Intrinsics, distorted: NDArray[np.floating[
     return np.stack([x, y], axis=1)
 
 
-def _focal_and_centre(intrinsics: Intrinsics) -> tuple[FloatArray, FloatArray]:
-    return np.array([intrinsics.fx, intrinsics.fy]), np.array([intrinsics.cx, intrinsics.cy])
+def _focal_and_centre(intrinsics: CameraIntrinsics) -> tuple[FloatArray, FloatArray]:
+    fx, fy, cx, cy = focal_and_centre(intrinsics)
+    return np.array([fx, fy]), np.array([cx, cy])
 
 
-def project(intrinsics: Intrinsics, points_cam: NDArray[np.floating[Any]]) -> tuple[FloatArray, BoolArray]:
+def project(intrinsics: CameraIntrinsics, points_cam: NDArray[np.floating[Any]]) -> tuple[FloatArray, BoolArray]:
     """Project camera-frame points (N, 3), OpenCV axes, to COLMAP pixel coordinates (N, 2).
 
     Returns `(pixels, valid)`. `valid` is True where the point is in front of the camera (z > 0), within
@@ -307,7 +314,7 @@ def project(intrinsics: Intrinsics, points_cam: NDArray[np.floating[Any]]) -> tu
     return pixels, in_front & in_range & inside
 
 
-def unproject(intrinsics: Intrinsics, pixels: NDArray[np.floating[Any]]) -> FloatArray:
+def unproject(intrinsics: CameraIntrinsics, pixels: NDArray[np.floating[Any]]) -> FloatArray:
     """Unit ray directions (N, 3), OpenCV camera axes, through COLMAP pixel coordinates (N, 2).
 
     Rows are NaN where the pixel lies outside the distortion's monotonic range (no ray maps there).
@@ -332,7 +339,7 @@ _RAY_CACHE_SIZE = 8
 _ray_cache: OrderedDict[tuple[CameraModel, int, int, tuple[float, ...]], FloatArray] = OrderedDict()
 
 
-def pixel_rays(intrinsics: Intrinsics) -> FloatArray:
+def pixel_rays(intrinsics: CameraIntrinsics) -> FloatArray:
     """Unit ray directions (H, W, 3), OpenCV camera axes, through every pixel centre (u + 0.5, v + 0.5).
 
     The result is cached per camera (the last 8 distinct intrinsics) and read-only; NaN marks pixels
@@ -341,7 +348,9 @@ def pixel_rays(intrinsics: Intrinsics) -> FloatArray:
     key = (intrinsics.model, intrinsics.width, intrinsics.height, tuple(intrinsics.params))
     rays = _ray_cache.get(key)
     if rays is None:
-        u, v = np.meshgrid(np.arange(intrinsics.width) + 0.5, np.arange(intrinsics.height) + 0.5)
+        u, v = np.meshgrid(
+            np.arange(intrinsics.width) + PIXEL_CENTRE_OFFSET, np.arange(intrinsics.height) + PIXEL_CENTRE_OFFSET
+        )
         rays = unproject(intrinsics, np.column_stack([u.ravel(), v.ravel()]))
         rays = rays.reshape(intrinsics.height, intrinsics.width, 3)
         rays.setflags(write=False)
@@ -353,7 +362,7 @@ def pixel_rays(intrinsics: Intrinsics) -> FloatArray:
     return rays
 
 
-def scaled_intrinsics(intrinsics: Intrinsics, factor: int) -> Intrinsics:
+def scaled_intrinsics(intrinsics: CameraIntrinsics, factor: int) -> PixelCamera:
     """The same camera sampled `factor` times finer in each direction (for supersampling).
 
     Pixel (i, j) of the result covers the sub-pixel centred at ((i + 0.5) / factor, (j + 0.5) / factor)
@@ -365,7 +374,5 @@ def scaled_intrinsics(intrinsics: Intrinsics, factor: int) -> Intrinsics:
         raise ValueError(f"scale factor must be a positive integer, got {factor}")
     names = intrinsics.model.param_names
     scaled_names = {"f", "fx", "fy", "cx", "cy"}
-    params = [p * factor if n in scaled_names else p for n, p in zip(names, intrinsics.params, strict=True)]
-    return intrinsics.model_copy(
-        update={"width": intrinsics.width * factor, "height": intrinsics.height * factor, "params": params}
-    )
+    params = tuple(p * factor if n in scaled_names else p for n, p in zip(names, intrinsics.params, strict=True))
+    return PixelCamera(intrinsics.model, intrinsics.width * factor, intrinsics.height * factor, params)

@@ -1,9 +1,9 @@
 """WGS84 geodetic coordinates <-> the scene's local East-North-Up world, through pymap3d.
 
-The ENU world is the tangent frame at a `GeodeticOrigin` (x east, y north, z up along the ellipsoid
-normal, metres); the conversion is exact on the WGS84 ellipsoid (via ECEF), never a flat-earth
-approximation, so a point 10 km east of the origin at the origin's height lies about 7.8 m below
-the tangent plane (negative up).
+The ENU world is the tangent frame at an origin (`EnuOrigin`, e.g. the scene's `GeodeticOrigin`): x east,
+y north, z up along the ellipsoid normal, metres. The conversion is exact on the WGS84 ellipsoid (via
+ECEF), never a flat-earth approximation, so a point 10 km east of the origin at the origin's height lies
+about 7.8 m below the tangent plane (negative up).
 
 Heights are ellipsoidal (metres above the WGS84 ellipsoid), in and out. A device altitude is not
 necessarily ellipsoidal: DJI's `AbsoluteAltitude`, for instance, may be above mean sea level (a geoid)
@@ -13,7 +13,7 @@ model; the caller decides what height it passes and records that choice.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 import pymap3d
@@ -21,14 +21,24 @@ from numpy.typing import ArrayLike, NDArray
 
 from pivot_testbed.geometry.arrays import finite_1d
 
-if TYPE_CHECKING:
-    from pivot_testbed.scene.model import GeodeticOrigin
-
 FloatArray = NDArray[np.float64]
 
 
+class EnuOrigin(Protocol):
+    """The tangent point of an ENU world (the scene model's `GeodeticOrigin` is one)."""
+
+    @property
+    def latitude_deg(self) -> float: ...
+
+    @property
+    def longitude_deg(self) -> float: ...
+
+    @property
+    def height_m(self) -> float: ...
+
+
 def enu_from_geodetic(
-    latitude_deg: ArrayLike, longitude_deg: ArrayLike, height_m: ArrayLike, origin: GeodeticOrigin
+    latitude_deg: ArrayLike, longitude_deg: ArrayLike, height_m: ArrayLike, origin: EnuOrigin
 ) -> FloatArray:
     """Local ENU coordinates (metres) of WGS84 points about `origin`.
 
@@ -53,9 +63,7 @@ def enu_from_geodetic(
     return np.stack([east, north, up], axis=-1).astype(np.float64)
 
 
-def geodetic_from_enu(
-    enu_m: NDArray[np.floating[Any]], origin: GeodeticOrigin
-) -> tuple[FloatArray, FloatArray, FloatArray]:
+def geodetic_from_enu(enu_m: NDArray[np.floating[Any]], origin: EnuOrigin) -> tuple[FloatArray, FloatArray, FloatArray]:
     """WGS84 latitude (deg), longitude (deg) and ellipsoidal height (m) of local ENU points.
 
     Args:
@@ -80,14 +88,14 @@ def geodetic_from_enu(
     )
 
 
-def enu_rotation(from_origin: GeodeticOrigin, to_origin: GeodeticOrigin) -> FloatArray:
+def enu_rotation(from_origin: EnuOrigin, to_origin: EnuOrigin) -> FloatArray:
     """Rotation (3, 3) taking vectors of the ENU frame at `from_origin` to the ENU frame at `to_origin`.
 
     Both tangent frames are fixed to the earth, so R = R_to^T R_from with R_x the ECEF-from-ENU
     rotation at each origin (exact; about 1.6e-5 rad per 100 m between the origins).
     """
 
-    def ecef_from_enu(origin: GeodeticOrigin) -> FloatArray:
+    def ecef_from_enu(origin: EnuOrigin) -> FloatArray:
         lat, lon = np.radians(origin.latitude_deg), np.radians(origin.longitude_deg)
         east = [-np.sin(lon), np.cos(lon), 0.0]
         north = [-np.sin(lat) * np.cos(lon), -np.sin(lat) * np.sin(lon), np.cos(lat)]
@@ -98,7 +106,7 @@ def enu_rotation(from_origin: GeodeticOrigin, to_origin: GeodeticOrigin) -> Floa
 
 
 def reexpress_poses(
-    world_from_cam: NDArray[np.floating[Any]], from_origin: GeodeticOrigin, to_origin: GeodeticOrigin
+    world_from_cam: NDArray[np.floating[Any]], from_origin: EnuOrigin, to_origin: EnuOrigin
 ) -> FloatArray:
     """Camera-to-world poses (N, 4, 4) of the ENU world at `from_origin`, in the ENU world at `to_origin`."""
     poses = np.asarray(world_from_cam, dtype=np.float64).reshape(-1, 4, 4)

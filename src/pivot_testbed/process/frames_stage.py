@@ -9,8 +9,6 @@ once and written losslessly as PNG. Each frame records its source (file, video f
 from __future__ import annotations
 
 import io
-import os
-import shutil
 from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
@@ -28,7 +26,7 @@ from pivot_testbed.capture.adapter import (
 )
 from pivot_testbed.capture.image_intrinsics import ImageIntrinsics, intrinsics_from_image
 from pivot_testbed.capture.video import decode_frames, select_video_frames
-from pivot_testbed.fsutil import atomic_write_bytes
+from pivot_testbed.fsutil import atomic_write_bytes, link_or_copy
 from pivot_testbed.process.config import ProcessConfig
 from pivot_testbed.process.measured import check_altitudes, measured_poses, origin_from_reading
 from pivot_testbed.process.outliers import trajectory_outliers
@@ -39,17 +37,6 @@ from pivot_testbed.scene.model import CameraRecord, Frame, GeodeticOrigin, Intri
 IMAGES_DIR = "images"
 Progress = Callable[[str, int, int], None]
 """progress(trajectory, done, total)"""
-
-
-def _link_or_copy(source: Path, target: Path) -> None:
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.with_name(f".{target.name}.tmp")
-    tmp.unlink(missing_ok=True)
-    try:
-        os.link(source, tmp)
-    except OSError:
-        shutil.copyfile(source, tmp)
-    os.replace(tmp, target)
 
 
 def _write_png(path: Path, rgb: np.ndarray) -> None:
@@ -162,7 +149,7 @@ def _write_images(scene_dir: Path, name: str, chosen: list[CapturedFrame], progr
     for position, frame in enumerate(chosen):
         if frame.video_frame_index is None:
             path = folder / frame.source.name
-            _link_or_copy(frame.source, scene_dir / path)
+            link_or_copy(frame.source, scene_dir / path)
             relative.append(path.as_posix())
             if progress:
                 progress(name, position + 1, len(chosen))

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from enum import StrEnum
 
+from pivot_testbed.geometry.camera_models import CameraModel as CameraModel  # the scene vocabulary's camera names
+
 
 class PoseSource(StrEnum):
     """Where a camera pose came from."""
@@ -53,37 +55,6 @@ class CalibrationSource(StrEnum):
     """EXIF `FocalLength` with the camera model's sensor width (a table of DJI cameras)."""
     EXIF_FOCAL_LENGTH_35MM = "exif_focal_length_35mm"
     """EXIF `FocalLengthIn35mmFilm` over the image diagonal."""
-
-
-class CameraModel(StrEnum):
-    """COLMAP camera model names; `params` follow COLMAP's order for each."""
-
-    SIMPLE_PINHOLE = "SIMPLE_PINHOLE"
-    PINHOLE = "PINHOLE"
-    SIMPLE_RADIAL = "SIMPLE_RADIAL"
-    RADIAL = "RADIAL"
-    OPENCV = "OPENCV"
-    FULL_OPENCV = "FULL_OPENCV"
-    OPENCV_FISHEYE = "OPENCV_FISHEYE"
-
-    @property
-    def param_names(self) -> tuple[str, ...]:
-        return _PARAM_NAMES[self]
-
-    @property
-    def is_fisheye(self) -> bool:
-        return self is CameraModel.OPENCV_FISHEYE
-
-
-_PARAM_NAMES: dict[CameraModel, tuple[str, ...]] = {
-    CameraModel.SIMPLE_PINHOLE: ("f", "cx", "cy"),
-    CameraModel.PINHOLE: ("fx", "fy", "cx", "cy"),
-    CameraModel.SIMPLE_RADIAL: ("f", "cx", "cy", "k"),
-    CameraModel.RADIAL: ("f", "cx", "cy", "k1", "k2"),
-    CameraModel.OPENCV: ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2"),
-    CameraModel.FULL_OPENCV: ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"),
-    CameraModel.OPENCV_FISHEYE: ("fx", "fy", "cx", "cy", "k1", "k2", "k3", "k4"),
-}
 
 
 # Trajectory metadata, as enumerated by the PIVOT v1 catalogue (`trajectories_metadata.json`).

@@ -34,11 +34,10 @@ import pycolmap
 from numpy.typing import NDArray
 
 from pivot_testbed import jsonio
-from pivot_testbed.fsutil import atomic_write_text, resolve_inside
+from pivot_testbed.fsutil import atomic_write_text, cache_dir, file_sha256, resolve_inside
 from pivot_testbed.geometry.alignment import umeyama
 from pivot_testbed.geometry.frames import invert_pose
 from pivot_testbed.jsonio import read_json
-from pivot_testbed.metrics.weights import cache_dir
 from pivot_testbed.scene.enums import IntrinsicsSource, PoseSource
 from pivot_testbed.scene.io import SCENE_FILE, scene_file_path
 from pivot_testbed.scene.model import Intrinsics, Pose, Scene
@@ -260,7 +259,7 @@ def _image_name(image: str) -> str:
 def _cache_key(model_dir: Path, intrinsics: Mapping[int, Intrinsics]) -> str:
     digest = hashlib.sha256(f"pose-refit {REFIT_VERSION}\n".encode())
     for path in sorted(p for p in model_dir.iterdir() if p.is_file()):
-        digest.update(path.name.encode() + b"\0" + hashlib.sha256(path.read_bytes()).digest())
+        digest.update(path.name.encode() + b"\0" + bytes.fromhex(file_sha256(path)))
     cameras = {str(i): c.model_dump(mode="json") for i, c in sorted(intrinsics.items())}
     digest.update(json.dumps(cameras, sort_keys=True).encode())
     return digest.hexdigest()
