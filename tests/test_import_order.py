@@ -29,6 +29,7 @@ LAYERS: tuple[frozenset[str], ...] = (
     frozenset({"synth", "capture", "calibration", "sfm"}),
     frozenset({"process", "export"}),
     frozenset({"bench", "viewer"}),
+    frozenset({"demo"}),
     frozenset({"cli"}),
 )
 """Bottom first. A module may import its own package and any package of a lower layer, never one of its own

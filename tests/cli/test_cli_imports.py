@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+import pivot_testbed
 from pivot_testbed.cli.main import COMMANDS, PivotGroup, app
 from pivot_testbed.scene.example import example_scene
 from pivot_testbed.scene.io import save_scene
@@ -17,27 +18,40 @@ from pivot_testbed.scene.io import save_scene
 HEAVY = ("torch", "pycolmap", "trimesh", "cv2", "pandas")
 """Seconds to import, and needed by no command that only reads a scene."""
 
+SOURCE = str(Path(pivot_testbed.__file__).resolve().parents[1])
+"""The folder holding the package under test: the fresh interpreter imports the same one (a checkout's
+`src`, not another installed copy)."""
 
-def _run_pivot(*args: str) -> tuple[subprocess.CompletedProcess[str], list[str]]:
-    """`pivot ARGS` in a fresh interpreter; returns the run and the heavy modules it had imported by the end."""
+
+def _run_pivot(*args: str, watched: tuple[str, ...] = HEAVY) -> tuple[subprocess.CompletedProcess[str], list[str]]:
+    """`pivot ARGS` in a fresh interpreter; returns the run and which of the `watched` modules (a name stands
+    for it and its submodules) it had imported by the end."""
     code = (
         "import json, sys\n"
         "from pivot_testbed.cli.main import main\n"
         f"sys.argv = ['pivot', *{list(args)!r}]\n"
+        f"watched = {watched!r}\n"
         "try:\n"
         "    main()\n"
         "finally:\n"
-        f"    print(json.dumps(sorted(m for m in {HEAVY!r} if m in sys.modules)), file=sys.stderr)\n"
+        "    loaded = [w for w in watched if any(m == w or m.startswith(w + '.') for m in sys.modules)]\n"
+        "    print(json.dumps(sorted(loaded)), file=sys.stderr)\n"
     )
     done = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, check=False, env={"COLUMNS": "200"}
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=False,
+        env={"COLUMNS": "200", "PYTHONPATH": SOURCE},
     )
     return done, json.loads(done.stderr.strip().splitlines()[-1])
 
 
 def test_importing_the_command_line_imports_no_heavy_library() -> None:
     code = f"import sys, pivot_testbed.cli.main; print([m for m in {HEAVY!r} if m in sys.modules])"
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=False, env={"PYTHONPATH": SOURCE}
+    )
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.strip() == "[]"
 
@@ -78,3 +92,29 @@ def test_the_listed_line_is_the_command_s_own_help(name: str) -> None:
     own = inspect.cleandoc(command.help or "").split("\n\n")[0].replace("\n", " ")
     assert own == COMMANDS[name].short_help
     assert app.registered_commands == []  # nothing registered eagerly: every command goes through the registry
+
+
+OTHER_STAGES = (
+    "pivot_testbed.bench",
+    "pivot_testbed.process",
+    "pivot_testbed.export",
+    "pivot_testbed.viewer",
+    "pivot_testbed.sfm",
+    "pivot_testbed.demo",
+)
+
+
+@pytest.mark.parametrize(
+    ("args", "not_imported"),
+    [
+        (("synth", "--help"), ("torch", "pycolmap", *OTHER_STAGES)),
+        (("demo", "--help"), ("torch", "pycolmap", "trimesh", "pivot_testbed.bench", "pivot_testbed.process")),
+        (("bench", "run", "--help"), ("torch", "pycolmap", "pivot_testbed.process", "pivot_testbed.synth")),
+        (("view", "--help"), ("torch", "pycolmap", "pivot_testbed.bench", "pivot_testbed.process")),
+    ],
+)
+def test_a_command_imports_only_its_own_modules(args: tuple[str, ...], not_imported: tuple[str, ...]) -> None:
+    """Asking one command for its help loads that command's module, not the libraries of the others."""
+    done, loaded = _run_pivot(*args, watched=not_imported)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert loaded == [], f"pivot {' '.join(args)} imported {loaded}"

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
@@ -13,6 +15,11 @@ from rich.markup import escape
 from pivot_testbed import jsonio
 from pivot_testbed.cli.errors import user_errors
 from pivot_testbed.progress import show_progress
+
+if TYPE_CHECKING:
+    from pivot_testbed.bench.ray_executor import RayTarget
+    from pivot_testbed.bench.runner import RunOutcome
+    from pivot_testbed.bench.workflow import BenchmarkPlan, BenchmarkResult, RunCallbacks
 
 console = Console()
 
@@ -72,39 +79,37 @@ def run(
     ] = None,
 ) -> None:
     """Run every (benchmark, scene, condition, method, seed) of a spec; finished runs are not redone."""
-    from pivot_testbed.bench.methods.registry import method_by_name
-    from pivot_testbed.bench.plan import resolve
-    from pivot_testbed.bench.ray_executor import check_address, ray_target
-    from pivot_testbed.bench.results import collect, write_table
-    from pivot_testbed.bench.runner import RunOutcome, claim_run_root, run_all
-    from pivot_testbed.bench.spec import load_spec, parse_method_option
+    from pivot_testbed.bench.ray_executor import ray_target
+    from pivot_testbed.bench.workflow import plan_benchmarks, run_benchmarks
     from pivot_testbed.metrics import MetricSettings
-    from pivot_testbed.scene.io import load_scene, scene_file
 
     if ray_address is not None and executor is not Executor.RAY:
         raise ValueError(f"--ray-address {ray_address!r} is for --executor ray (this run's executor: {executor})")
     target = ray_target(ray_address) if executor is Executor.RAY else None
-    chosen = load_spec(spec)
-    if max_unseen_frames is not None:
-        chosen = chosen.with_unseen_budget(max_unseen_frames)
-    if holdout is not None:
-        chosen = chosen.with_holdout(holdout)
-    for text in method_option or []:
-        chosen = chosen.with_method_options(parse_method_option(text))
-    plans = []
-    for scene_dir in scene:
-        resolved = resolve(chosen, load_scene(scene_dir), scene_file(scene_dir).parent, method)
-        for note in resolved.notes:
-            console.print(f"[yellow]note:[/] {escape(note)}", highlight=False)
-        plans.extend(resolved.runs)
-    if not plans:
-        raise ValueError("nothing to run: the notes above say what was dropped from the spec on each scene")
-    for plan in {(p.method, p.benchmark): p for p in plans}.values():  # bad options fail here, not mid-run
-        method_by_name(plan.method, benchmark=plan.benchmark, **plan.method_options)
-    if target is not None:
-        check_address(target)  # an unreachable cluster fails here, before the run folder is written
-    claim_run_root(out, chosen, [scene_file(s).parent for s in scene])
+    plan = plan_benchmarks(
+        spec,
+        scene,
+        method,
+        max_unseen_frames=max_unseen_frames,
+        holdout=holdout,
+        method_options=method_option or [],
+        on_note=print_note,
+    )
     settings = MetricSettings(lpips_net=lpips_net)  # type: ignore[arg-type]
+    with runs_progress(plan, target) as callbacks:
+        result = run_benchmarks(plan, out, jobs=jobs, metric_settings=settings, ray=target, callbacks=callbacks)
+    print_runs(plan, result)
+
+
+def print_note(note: str) -> None:
+    console.print(f"[yellow]note:[/] {escape(note)}", highlight=False)
+
+
+@contextmanager
+def runs_progress(plan: BenchmarkPlan, target: RayTarget | None = None) -> Iterator[RunCallbacks]:
+    """The runs bar (lines in a log) and a line per finished run while `run_benchmarks` runs the plan."""
+    from pivot_testbed.bench.workflow import RunCallbacks
+
     with show_progress(console) as shown:
         finished = 0
 
@@ -113,22 +118,18 @@ def run(
             finished += 1
             state = "already done" if outcome.skipped else f"{outcome.seconds:.0f} s"
             shown.print(f"{outcome.plan.relative_dir}: {state}")
-            shown.update("runs", finished, len(plans))
+            shown.update("runs", finished, len(plan.runs))
 
-        shown.update("runs", 0, len(plans))
-        if target is not None:
-            from pivot_testbed.bench.ray_executor import run_all_ray
+        def connected(line: str) -> None:
+            defaulted = target is not None and target.source == "default"
+            given = " (no --ray-address given, no RAY_ADDRESS set)" if defaulted else ""
+            shown.print(f"ray: {line}{given}")
 
-            def connected(line: str) -> None:
-                given = "" if target.source != "default" else " (no --ray-address given, no RAY_ADDRESS set)"
-                shown.print(f"ray: {line}{given}")
+        yield RunCallbacks(on_start=lambda total: shown.update("runs", 0, total), on_done=done, on_connect=connected)
 
-            run_all_ray(plans, out, target, settings, on_done=done, on_connect=connected)
-        else:
-            run_all(plans, out, jobs=jobs, metric_settings=settings, on_done=done)
-    table = collect(out)
-    write_table(out / "results.parquet", table)
-    console.print(f"{len(plans)} runs, {len(table)} frame rows: {out / 'results.parquet'}")
+
+def print_runs(plan: BenchmarkPlan, result: BenchmarkResult) -> None:
+    console.print(f"{len(plan.runs)} runs, {len(result.table)} frame rows: {result.results_file}")
 
 
 SCORE_FORMATS = {".csv": "csv", ".parquet": "parquet"}
@@ -208,5 +209,8 @@ def report(run_dir: Annotated[Path, typer.Argument(help="A run folder of `pivot 
     """Tables (Markdown, CSV, LaTeX), figures and report.md for a run folder."""
     from pivot_testbed.bench.report import write_report
 
-    path = write_report(run_dir)
+    print_report_path(write_report(run_dir))
+
+
+def print_report_path(path: Path) -> None:
     console.print(f"report: {path}")

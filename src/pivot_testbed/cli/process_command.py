@@ -2,18 +2,26 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
 
 import typer
 from rich.console import Console
 
-from pivot_testbed.cli.scene_commands import info
+from pivot_testbed.cli.scene_commands import print_scene_summary
 from pivot_testbed.process.config import ProcessConfig
-from pivot_testbed.process.pipeline import STAGES, Stage, process_capture, timing_summary
+from pivot_testbed.process.pipeline import (
+    STAGES,
+    ProcessCallbacks,
+    ProcessReport,
+    Stage,
+    process_capture,
+    timing_summary,
+)
 from pivot_testbed.progress import show_progress
 from pivot_testbed.scene.enums import YawSource
-from pivot_testbed.scene.io import load_scene, save_scene
 from pivot_testbed.sfm.georegister import GeoRegistrationOptions
 from pivot_testbed.sfm.mapping import MappingOptions, RefineIntrinsics
 from pivot_testbed.sfm.matching import MatchingPlan
@@ -157,6 +165,25 @@ def process(
         min_trajectory_registration=min_trajectory_registration,
         min_scene_registration=min_scene_registration,
     )
+    with process_progress() as callbacks:
+        report = process_capture(
+            raw,
+            scene,
+            config,
+            from_stage,
+            name,
+            callbacks.on_image,
+            callbacks.on_stage,
+            callbacks.on_step,
+            strict=strict,
+            attach_ground_truth=attach_ground_truth,
+        )
+    print_process_report(report)
+
+
+@contextmanager
+def process_progress() -> Iterator[ProcessCallbacks]:
+    """The stage and image bars (lines in a log) while `process_capture` runs; complete when it returns."""
     with show_progress(console) as shown:
 
         def on_stage(stage: Stage) -> None:
@@ -168,13 +195,13 @@ def process(
         def on_step(step: str) -> None:
             shown.update("stages", STAGES.index(Stage.SFM), len(STAGES), f"stage sfm ({step})")
 
-        report = process_capture(raw, scene, config, from_stage, name, on_image, on_stage, on_step, strict=strict)
+        yield ProcessCallbacks(on_image, on_stage, on_step)
         shown.update("stages", len(STAGES), len(STAGES))
-    if attach_ground_truth:
-        from pivot_testbed.synth.ground_truth import read_ground_truth
-        from pivot_testbed.synth.truth_in_scene import attach_ground_truth as attach
 
-        save_scene(attach(load_scene(scene), read_ground_truth(raw)), scene)
+
+def print_process_report(report: ProcessReport) -> None:
+    """What `pivot process` prints once done: the ground truth, warnings, resumed stages, timings, the scene."""
+    if report.ground_truth_attached:
         console.print("attached the ground truth: `true` poses and intrinsics")
     for warning in report.warnings:
         console.print(f"[yellow]warning:[/] {warning}", highlight=False)
@@ -182,4 +209,5 @@ def process(
         console.print(f"resumed: stages already done: {', '.join(s.value for s in report.skipped)}")
     console.print(f"timings: {timing_summary(report.seconds)}")
     console.print(f"CPU timings: {timing_summary(report.cpu_seconds)}")
-    info(scene)
+    assert report.scene is not None  # every stage ran or was resumed
+    print_scene_summary(report.scene)

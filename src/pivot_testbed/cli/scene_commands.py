@@ -45,6 +45,13 @@ def info(
     if as_json:
         typer.echo(jsonio.dumps(summary, f"info --json of {scene_path}", indent=2))
         return
+    print_scene_summary(scene, summary)
+
+
+def print_scene_summary(scene: Scene, summary: dict[str, Any] | None = None) -> None:
+    """The tables of `pivot info` (what `pivot process` ends with): `summary` is `scene_summary(scene)`, plus
+    the accuracy against a ground truth where `pivot info --ground-truth` added it."""
+    summary = scene_summary(scene) if summary is None else summary
     table = Table(title=f"scene {summary['name']!r}: {summary['frames']} frames", title_justify="left")
     for column in ("trajectory", "motion", "direction", "frames", "registered", "rate", "poses", "intrinsics"):
         table.add_column(column, justify="right" if column in {"frames", "registered", "rate"} else "left")

@@ -2,24 +2,22 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Annotated, TypeVar
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
 
 from pivot_testbed.progress import show_progress
-from pivot_testbed.synth.presets import PresetName, SynthConfig, default_workers, get_preset
-from pivot_testbed.synth.sensors import NoiseModel, noiseless
+from pivot_testbed.synth.configure import synth_config
+from pivot_testbed.synth.presets import PresetName, SynthConfig, default_workers
+
+if TYPE_CHECKING:
+    from pivot_testbed.synth.capture import CaptureResult, ProgressCallback
 
 console = Console(stderr=True)
-
-T = TypeVar("T")
-
-
-def _given(value: T | None, default: T) -> T:
-    return default if value is None else value
 
 
 def synth(
@@ -48,32 +46,40 @@ def synth(
     """Simulate a DJI Mini 4 Pro capture of a procedural world: the drone's raw files, plus ground truth."""
     from pivot_testbed.synth.capture import write_capture
 
-    base = get_preset(preset.value)
-    chosen = replace(
-        base,
-        width=_given(width, base.width),
-        size_m=_given(size_m, base.size_m),
-        video_fps=_given(fps, base.video_fps),
+    config = synth_config(
+        preset,
+        seed,
+        width=width,
+        size_m=size_m,
+        fps=fps,
+        gps_sigma_m=gps_sigma_m,
+        gps_vertical_sigma_m=gps_vertical_sigma_m,
+        yaw_sigma_deg=yaw_sigma_deg,
+        noise=not no_noise,
+        jpeg_quality=jpeg_quality,
+        workers=workers,
     )
-    noise = noiseless() if no_noise else NoiseModel()
-    noise = replace(
-        noise,
-        gps_horizontal_sigma_m=_given(gps_sigma_m, noise.gps_horizontal_sigma_m),
-        gps_vertical_sigma_m=_given(gps_vertical_sigma_m, noise.gps_vertical_sigma_m),
-        yaw_bias_sigma_deg=_given(yaw_sigma_deg, noise.yaw_bias_sigma_deg),
-    )
-    config = SynthConfig(preset=chosen, seed=seed, noise=noise, jpeg_quality=jpeg_quality, workers=workers)
+    with synth_progress(config) as progress:
+        result = write_capture(config, out, overwrite=overwrite, progress=progress)
+    print_capture(result, config)
 
+
+@contextmanager
+def synth_progress(config: SynthConfig) -> Iterator[ProgressCallback]:
+    """The rendering bars (a line per trajectory in a log) while `write_capture` runs; yields its callback."""
     with show_progress(console, transient=True, remaining=True) as shown:
-        shown.update("frames", 0, chosen.frame_count, "planning")
+        shown.update("frames", 0, config.preset.frame_count, "planning")
 
         def progress(trajectory: str, done: int, total: int) -> None:
             shown.update("frames", done, total, f"rendering {trajectory}")
 
-        result = write_capture(config, out, overwrite=overwrite, progress=progress)
+        yield progress
+
+
+def print_capture(result: CaptureResult, config: SynthConfig) -> None:
     t = result.timings
     console.print(
         f"wrote {result.out_dir}: {len(result.trajectories)} trajectories, {result.frame_count} frames "
-        f"(preset {chosen.name}, seed {seed}) in {t.total_s:.1f} s "
+        f"(preset {config.preset.name}, seed {config.seed}) in {t.total_s:.1f} s "
         f"(render {t.render_s:.1f} s, encode {t.encode_s:.1f} s, write {t.write_s:.1f} s)"
     )

@@ -65,6 +65,17 @@ class ProcessReport:
     cpu_seconds: dict[str, float] = field(default_factory=dict)
     """CPU seconds of this process (all threads), same keys: steadier than wall time on a shared machine."""
     warnings: list[str] = field(default_factory=list)
+    ground_truth_attached: bool = False
+    """The capture's `ground_truth.json` was added to the written scene as its `true` sources."""
+
+
+@dataclass(frozen=True)
+class ProcessCallbacks:
+    """Where `process_capture`'s progress goes, for a caller that hands it on as one value."""
+
+    on_image: Progress | None = None
+    on_stage: Callable[[Stage], None] | None = None
+    on_step: Callable[[str], None] | None = None
 
 
 class RegistrationError(ValueError):
@@ -233,12 +244,15 @@ def process_capture(
     on_stage: Callable[[Stage], None] | None = None,
     on_step: Callable[[str], None] | None = None,
     strict: bool = False,
+    attach_ground_truth: bool = False,
 ) -> ProcessReport:
     """Run (or resume) every stage; returns the final scene and what ran.
 
     `progress` follows the images of the frames stage, `on_stage` each stage as it starts, `on_step` each
     step of the sfm stage (`features`, `matching`, `mapping`, `georegistration`) as it starts. `strict`
-    makes the registration check an error (module docstring).
+    makes the registration check an error (module docstring). `attach_ground_truth` (synthetic captures)
+    adds the true poses and intrinsics of the capture's `ground_truth.json` to the written scene as its
+    `true` sources, after the last stage: no stage reads them.
     """
     config = config or ProcessConfig()
     check_output_folder(
@@ -269,6 +283,9 @@ def process_capture(
             scene = scene.model_copy(update={"name": name})
             save_scene(scene, scene_dir)
             state.finish(STAGES[-1], scene)
+        if attach_ground_truth and scene is not None:
+            scene = _with_ground_truth(raw_dir, scene_dir)
+            report.ground_truth_attached = True
         report.scene = scene
         if scene is not None:
             report.warnings.extend(scene.provenance.get("sfm", {}).get("warnings", []))
@@ -284,6 +301,16 @@ def process_capture(
     finally:
         log.removeHandler(handler)
         handler.close()
+
+
+def _with_ground_truth(raw_dir: Path, scene_dir: Path) -> Scene:
+    """The written scene with the capture's ground truth attached, saved over it."""
+    from pivot_testbed.synth.ground_truth import read_ground_truth  # synthetic captures only: loaded when asked
+    from pivot_testbed.synth.truth_in_scene import attach_ground_truth
+
+    scene = attach_ground_truth(load_scene(scene_dir), read_ground_truth(raw_dir))
+    save_scene(scene, scene_dir)
+    return scene
 
 
 def _run_stage(
