@@ -18,7 +18,7 @@ from pivot_testbed.geometry.rotations import geodesic_angle_deg
 from pivot_testbed.scene.enums import YawSource
 from pivot_testbed.scene.model import GeodeticOrigin
 
-from .test_dji_photos import metadata
+from .dji.test_dji_photos import metadata
 
 ORIGIN = GeodeticOrigin(latitude_deg=46.5, longitude_deg=7.25, height_m=500.0)
 

@@ -24,7 +24,7 @@ from pivot_testbed.scene.enums import CalibrationSource, IntrinsicsSource, YawSo
 from pivot_testbed.scene.model import GeodeticOrigin, RawReadings
 from pivot_testbed.sfm.georegister import georegister
 
-from .test_dji_photos import metadata
+from .dji.test_dji_photos import metadata
 
 HEADER = "image,east_m,north_m,up_m,yaw_deg,pitch_deg,roll_deg,horizontal_accuracy_m,yaw_accuracy_deg,tilt_accuracy_deg"
 ORIGIN_LINE = "# origin: 46.5, 7.25, 500.0"

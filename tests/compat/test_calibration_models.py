@@ -25,7 +25,7 @@ from pivot_testbed.scene.model import Intrinsics
 from pivot_testbed.sfm.mapping import MappingOptions, RefineIntrinsics, constant_cameras
 from pivot_testbed.synth.formats import write_dji_jpeg
 
-from ..capture_adapters.builders import patch_xmp, photo_tags
+from ..capture.builders import patch_xmp, photo_tags
 
 
 def _read(tmp_path: Path, doc: dict[str, object]) -> Intrinsics:

@@ -14,7 +14,7 @@ from pivot_testbed.process.pipeline import process_capture
 from pivot_testbed.scene.enums import CalibrationSource, IntrinsicsSource, PoseSource
 from pivot_testbed.sfm.mapping import MappingOptions, RefineIntrinsics
 
-from ..capture_adapters.builders import patch_xmp
+from ..capture.builders import patch_xmp
 from .real_capture import TRAJECTORY, brighton_capture
 
 POSITION_ONLY = ("DJI_0019.JPG", "DJI_0022.JPG", "DJI_0026.JPG")

@@ -1,31 +1,8 @@
 """Write a synthetic capture folder exactly as a DJI Mini 4 Pro flight day would leave it, plus its truth.
 
-Layout of `OUT` (all paths relative to it)::
-
-    trajectories_metadata.json                     PIVOT v1 catalogue format + capture_device
-    <v1 calibration name>.json                     calibrated intrinsics (v1 format), one per
-                                                   (capture mode, aspect ratio, lens) used
-    <trajectory>/DJI_YYYYMMDDhhmmss_NNNN_D.JPG     photo trajectories (EXIF GPS + DJI XMP)
-    <trajectory>/DJI_YYYYMMDDhhmmss_NNNN_D.MP4     video trajectories (H.264), and beside each
-    <trajectory>/DJI_YYYYMMDDhhmmss_NNNN_D.SRT     its Mini 4 Pro telemetry, one cue per frame
-    flight_logs/DJIFlightRecord_YYYY-MM-DD_[hh-mm-ss].csv   one per video flight, 10 Hz
-    ground_truth.json                              see `synth.ground_truth`
-
-Time. Flights happen one after another (`FLIGHT_GAP_S` apart) from `SynthConfig.start_time`, on one
-local clock: SRT date lines, EXIF `DateTimeOriginal` and the log's `CUSTOM.updateTime` are local time
-(naive, as DJI writes them); the MP4's `creation_time` is the UTC instant of its first frame. A video's
-log starts `LOG_MARGIN_S` before the first frame and ends `LOG_MARGIN_S` after the video's end, the drone
-hovering at the first / last pose meanwhile; its rows are 0.1 s apart on the grid of the first frame's
-time, and `CUSTOM.isVideo` is `Recording` on the rows within [first frame, first frame + frames / fps).
-File numbers NNNN count the photos and videos of the capture from 0001, in capture order; the name's
-time is that of the photo or of the video's first frame.
-
-Noise goes into what the files carry (see `synth.sensors.simulate_device`); a video's GPS and attitude
-are sampled once per instant of its SRT cues and log rows together, so the two agree where they meet.
-
-Writing goes to a temporary sibling folder that is renamed to `OUT` at the end: a capture that is cut
-off leaves no half-written `OUT`. Rendering runs in `SynthConfig.workers` processes; the output does not
-depend on their number.
+`write_capture(config, OUT)`: photos (EXIF GPS + DJI XMP), H.264 videos with their SRT telemetry, flight
+logs, v1 calibration files, `trajectories_metadata.json` and `ground_truth.json`, written atomically
+(a cut-off capture leaves no `OUT`). The layout, the clocks and the noise: docs/synth.md, "Files and clocks".
 """
 
 from __future__ import annotations

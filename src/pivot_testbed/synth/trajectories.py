@@ -1,46 +1,9 @@
 """Trajectory generators for the PIVOT taxonomy, sized to a synthetic `World`.
 
-Every trajectory of the PIVOT v1 catalogue (`CATALOGUE`, the 25 names of v1's
-`trajectories_metadata.json`) has a generator. Flights are planned in the world's ENU frame (metres,
-origin at the scene centre on the ground) from the scene radius R = `world.radius_m`, its size S =
-`world.size_m`, the terrain (`world.height_at`) and the obstacles (`world.is_free`): every camera
-centre keeps `CLEARANCE_M` from the terrain and from every obstacle's prism. Where a path at its nominal
-altitude is not clear, the generator tries other placements (angles, offsets, radii) and then lifts the
-whole path in 1 m steps; drones hold their altitude, so paths are level unless they are vertical.
-
-Altitude bands, height above the scene centre's ground: low 0.2 S, mid 0.4 S, high 0.65 S; low_to_mid
-(panorama stations) 0.3 S; vertical flights run between 0.08 S and 0.65 S.
-
-The camera is the gimbal: its orientation is a DJI attitude with roll 0 (`yaw_deg` clockwise from
-north, `pitch_deg` -90 = nadir), `world_from_cam = enu_from_cam_rotation(yaw, pitch, 0)` with the
-camera centre as translation (OpenCV camera axes).
-
-- `orbit_inward_*`: a circle of radius 1.5 R (clear of the objects, which reach out to about R),
-  looking at a point 0.05 S above the scene centre. `orbit_outward_*`: a circle of radius 0.3-0.75 R
-  about the centre (the first clear one), looking away from it at the ground 1.3 R from the centre.
-- `traversal_<direction>_*`: a straight line across the scene. <direction> is the way the drone flies
-  as seen from its camera (DJI stick terms): `forward` flies where the camera looks, `backward` flies
-  away from it (the camera looks back along the track), `left` / `right` fly sideways to the camera's
-  left / right while the camera looks across the scene, perpendicular to the track (the track then
-  passes 0.6 R from the centre on the side away from the camera's view). Forward tracks run from 1.3 R
-  before the centre to 0.5 R past it, backward ones from 0.5 R before to 1.3 R past, so the camera faces
-  the scene most of the way; sideways ones are 2 R long. The camera looks at the ground 0.8 R ahead.
-- `traverse_loop_low`: a closed rounded-rectangle loop (a superellipse, 0.6 R x 0.4 R) over the scene,
-  camera looking forward along the track at the ground 0.8 R ahead.
-- `bev_orbit_area` (circle of 0.45 R) and `bev_traverse_area` (a line through the centre): high, nadir
-  camera, image top towards the direction of flight.
-- `rocket_upward` / `rocket_downward`: vertical ascent / descent 1.2 R from the centre, the camera
-  looking at the point 0.05 S above the scene centre.
-- `scattered_*`: still photos from random places 0.5-1.25 R from the centre at the band's altitude
-  (+-15 %), each looking at a random point within 0.5 R of the centre (multi-angle).
-- `panorama_360_station_<a|b|c>`: still photos from one place (0.45 R from the centre, stations 120
-  degrees apart): rows of 8 shots 45 degrees apart in yaw, the rows' pitches spread from -10 to -60
-  degrees (one row: -25 degrees).
-
-Videos are sampled at the video frame rate along a path covered at constant speed: an open path's first
-frame is at its start and its last at its end; a closed path's N frames are spread over the whole loop
-(the frame after the last would be the first). Photos are stills `photo_interval_s` apart; the drone
-hovers at each.
+One generator per trajectory of the PIVOT v1 catalogue (`CATALOGUE`), planned in the world's ENU frame
+(metres) with every camera centre `CLEARANCE_M` clear of the terrain and the obstacles; the camera is the
+gimbal (a DJI attitude with roll 0, OpenCV axes). What each trajectory type flies, and where it looks:
+docs/synth.md, "The generators in detail".
 """
 
 from __future__ import annotations

@@ -25,7 +25,7 @@ from pivot_testbed.scene.enums import CalibrationSource, CaptureMode, Intrinsics
 from pivot_testbed.scene.model import GeodeticOrigin
 from pivot_testbed.synth.formats import write_dji_jpeg
 
-from .builders import patch_xmp, photo_tags
+from ..builders import patch_xmp, photo_tags
 from .test_dji_photos import metadata
 
 ENTRY = {

@@ -25,7 +25,7 @@ from pivot_testbed.scene.enums import (
 from pivot_testbed.scene.model import TrajectoryMetadata
 from pivot_testbed.synth.formats import write_dji_jpeg
 
-from .builders import patch_xmp, photo_tags
+from ..builders import patch_xmp, photo_tags
 
 BRIGHTON = Path("real") / "dji_photos_brighton_beach"
 CDT = timezone(timedelta(hours=-5))  # Duluth, MN in June

@@ -17,7 +17,7 @@ from pivot_testbed.capture.dji.exiftool import EXIFTOOL_ENV
 from pivot_testbed.scene.enums import CaptureMode, YawSource
 from pivot_testbed.synth.formats import write_flight_log, write_srt
 
-from .builders import (
+from ..builders import (
     LOCAL_START,
     UTC_OFFSET_H,
     flight_log_rows,
@@ -26,7 +26,7 @@ from .builders import (
     track_position,
     write_video,
 )
-from .fake_exiftool import mini4pro_json, write_fake_exiftool
+from ..fake_exiftool import mini4pro_json, write_fake_exiftool
 from .test_dji_photos import metadata
 
 NTSC = Fraction(30000, 1001)

@@ -18,8 +18,8 @@ from pivot_testbed.capture.dji.exiftool import (
     read_embedded_telemetry,
 )
 
-from .builders import write_video
-from .fake_exiftool import VIDEO, mini4pro_json, write_fake_exiftool
+from ..builders import write_video
+from ..fake_exiftool import VIDEO, mini4pro_json, write_fake_exiftool
 
 
 def test_parse_maps_tags_orders_samples_and_applies_protobuf_defaults() -> None:
