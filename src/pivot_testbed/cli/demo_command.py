@@ -10,11 +10,8 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 
 from pivot_testbed.demo import DEMO_UNSEEN_FRAMES
-
-console = Console()
 
 
 def demo(
@@ -36,7 +33,7 @@ def demo(
     ] = False,
 ) -> None:
     """Capture a synthetic scene, process it, run BM1-BM3 with the built-in method, and write the report."""
-    from pivot_testbed.cli.demo_hooks import ConsoleHooks
+    from pivot_testbed.cli.demo_hooks import ConsoleHooks, console
     from pivot_testbed.demo import run_demo
 
     result = run_demo(

@@ -7,14 +7,18 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from rich.console import Console
+
 from pivot_testbed.cli import bench_command, process_command, synth_command
-from pivot_testbed.cli.demo_command import console
 
 if TYPE_CHECKING:
     from pivot_testbed.bench.workflow import BenchmarkPlan, BenchmarkResult, RunCallbacks
     from pivot_testbed.process.pipeline import ProcessCallbacks, ProcessReport
     from pivot_testbed.synth.capture import CaptureResult, ProgressCallback
     from pivot_testbed.synth.presets import SynthConfig
+
+
+console = Console()
 
 
 class ConsoleHooks:
