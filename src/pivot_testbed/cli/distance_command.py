@@ -8,7 +8,7 @@ import typer
 from rich.table import Table
 
 from pivot_testbed import jsonio
-from pivot_testbed.cli.scene_tables import JsonOpt, SceneArg, console
+from pivot_testbed.cli.scene_commands import JsonOpt, SceneArg, console
 from pivot_testbed.distance import SceneDistances, Variant, scene_distances
 from pivot_testbed.scene.enums import PoseSource
 from pivot_testbed.scene.io import load_scene

@@ -10,7 +10,7 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
-from pivot_testbed.cli.scene_tables import print_scene_summary
+from pivot_testbed.cli.scene_commands import print_scene_summary
 from pivot_testbed.process.config import ProcessConfig
 from pivot_testbed.process.pipeline import (
     STAGES,

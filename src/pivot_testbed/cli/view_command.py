@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from pivot_testbed.cli.scene_tables import SceneArg
+from pivot_testbed.cli.scene_commands import SceneArg
 
 LOCALHOST = "127.0.0.1"
 
