@@ -22,14 +22,14 @@ PACKAGE = "pivot_testbed"
 
 LAYERS: tuple[frozenset[str], ...] = (
     frozenset({"", "fsutil", "jsonio", "progress"}),
-    frozenset({"geometry"}),
+    frozenset({"geometry", "documents"}),
     frozenset({"scene", "metrics"}),
     frozenset({"distance"}),
     frozenset({"compat"}),
     frozenset({"synth", "capture", "calibration", "sfm"}),
     frozenset({"process", "export"}),
     frozenset({"bench", "viewer"}),
-    frozenset({"demo"}),
+    frozenset({"demo", "schemas"}),
     frozenset({"cli"}),
 )
 """Bottom first. A module may import its own package and any package of a lower layer, never one of its own
