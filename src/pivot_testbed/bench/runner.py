@@ -47,7 +47,7 @@ from pivot_testbed.export.api import ExportResult, export_scene
 from pivot_testbed.export.condition import ExportCondition, ExportFormat, ExportOptions, Holdout, MixedModels, Roles
 from pivot_testbed.export.normalization import Normalization, compute_normalization
 from pivot_testbed.export.split import FrameSplit, PlannedFrame
-from pivot_testbed.fsutil import atomic_write_text, check_output_folder
+from pivot_testbed.fsutil import atomic_write_text, check_output_folder, file_sha256
 from pivot_testbed.metrics import ImageMetrics, MetricSettings
 from pivot_testbed.scene.conditions import PoseCondition, select_pose
 from pivot_testbed.scene.enums import UnregisteredPolicy
@@ -64,7 +64,7 @@ class RunOutcome:
 
 
 def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+    return file_sha256(path)
 
 
 def _git_commit() -> str | None:
