@@ -21,7 +21,7 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGE = "pivot_testbed"
 
 LAYERS: tuple[frozenset[str], ...] = (
-    frozenset({"", "fsutil", "jsonio", "progress"}),
+    frozenset({"", "fsutil", "jsonio", "progress", "entry_points"}),
     frozenset({"geometry", "documents"}),
     frozenset({"scene", "metrics"}),
     frozenset({"distance"}),
