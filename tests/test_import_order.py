@@ -11,7 +11,7 @@ from __future__ import annotations
 import ast
 import subprocess
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -63,8 +63,24 @@ def source_modules() -> dict[str, Path]:
 def imports_in(text: str, module: str, is_package: bool, modules: set[str], file: str) -> Iterator[Import]:
     """Every import of a `pivot_testbed` module in one module's source: module level, in functions and under
     `TYPE_CHECKING` alike (a type annotation is a dependency too)."""
+    yield from _imports(ast.walk(ast.parse(text, filename=file)), module, is_package, modules, file)
+
+
+def _runs_on_import(statement: ast.stmt) -> bool:
+    """Whether a module-level statement runs when the module is imported (not an `if TYPE_CHECKING:` block)."""
+    return not (isinstance(statement, ast.If) and "TYPE_CHECKING" in ast.unparse(statement.test))
+
+
+def imports_on_load(text: str, module: str, is_package: bool, modules: set[str], file: str) -> Iterator[Import]:
+    """The imports that run when the module is loaded: module level, outside functions and `TYPE_CHECKING`."""
+    statements = [s for s in ast.parse(text, filename=file).body if _runs_on_import(s)]
+    nodes = (n for s in statements if not isinstance(s, ast.FunctionDef | ast.ClassDef) for n in ast.walk(s))
+    yield from _imports(nodes, module, is_package, modules, file)
+
+
+def _imports(nodes: Iterator[ast.AST], module: str, is_package: bool, modules: set[str], file: str) -> Iterator[Import]:
     package = module if is_package else module.rpartition(".")[0]
-    for node in ast.walk(ast.parse(text, filename=file)):
+    for node in nodes:
         if isinstance(node, ast.Import):
             names = [alias.name for alias in node.names]
         elif isinstance(node, ast.ImportFrom):
@@ -88,13 +104,13 @@ def unit_of(module: str) -> str:
     return parts[1] if len(parts) > 1 else ""
 
 
-def all_imports() -> list[Import]:
+def all_imports(walk: Callable[..., Iterator[Import]] = imports_in) -> list[Import]:
     modules = source_modules()
     names = set(modules)
     found: list[Import] = []
     for module, path in modules.items():
         where = str(path.relative_to(SRC.parent))
-        found.extend(imports_in(path.read_text(encoding="utf-8"), module, path.name == "__init__.py", names, where))
+        found.extend(walk(path.read_text(encoding="utf-8"), module, path.name == "__init__.py", names, where))
     return found
 
 
@@ -112,9 +128,26 @@ def layer_violations(imports: list[Import]) -> list[str]:
 
 def package_circles(imports: list[Import]) -> list[str]:
     """Each circle of packages importing each other, once, from its smallest package name."""
+    return circles_of(imports, unit_of)
+
+
+def module_circles(imports: list[Import], modules: set[str]) -> list[str]:
+    """Each circle of modules importing each other as they load (`from package import name` counts as an
+    import of the package's `__init__` unless `name` is a module)."""
+
+    def module_of(name: str) -> str:
+        while name not in modules and "." in name:
+            name = name.rpartition(".")[0]
+        return name
+
+    return circles_of(imports, module_of)
+
+
+def circles_of(imports: list[Import], unit: Callable[[str], str]) -> list[str]:
+    """Each circle of units (`unit` of each module) importing each other, once, from its smallest name."""
     edges: dict[str, set[str]] = {}
     for found in imports:
-        source, target = unit_of(found.module), unit_of(found.target)
+        source, target = unit(found.module), unit(found.target)
         if source != target:
             edges.setdefault(source, set()).add(target)
     circles = []
@@ -151,6 +184,12 @@ def test_no_import_circle_between_packages() -> None:
     assert not circles, "packages that import each other:\n" + "\n".join(circles)
 
 
+def test_no_import_circle_between_modules_as_they_load() -> None:
+    """A function-level import may point back (it runs later); the imports that run on load may not."""
+    circles = module_circles(all_imports(imports_on_load), set(source_modules()))
+    assert not circles, "modules that import each other as they load:\n" + "\n".join(circles)
+
+
 def test_the_checks_name_an_upward_import_and_a_circle() -> None:
     upward = Import("pivot_testbed.geometry.camera", "pivot_testbed.scene.model", "camera.py:3")
     sideways = Import("pivot_testbed.process.pipeline", "pivot_testbed.export.api", "pipeline.py:9")
@@ -162,6 +201,14 @@ def test_the_checks_name_an_upward_import_and_a_circle() -> None:
         "(export is the same layer as process)",
     ]
     assert package_circles([upward, downward, sideways]) == ["geometry -> scene -> geometry"]
+    modules = {"pivot_testbed.geometry.camera", "pivot_testbed.scene.model", "pivot_testbed.scene"}
+    back = Import("pivot_testbed.scene.model", "pivot_testbed.geometry.camera.focal", "model.py:5")
+    assert module_circles([upward, back], modules) == [
+        "pivot_testbed.geometry.camera -> pivot_testbed.scene.model -> pivot_testbed.geometry.camera"
+    ]
+    code = "import pivot_testbed.scene.model\n\ndef later():\n    import pivot_testbed.export.api\n"
+    found = imports_on_load(code, "pivot_testbed.geometry.probe", False, set(source_modules()), "probe.py")
+    assert [i.target for i in found] == ["pivot_testbed.scene.model"]
 
 
 @pytest.mark.parametrize(
