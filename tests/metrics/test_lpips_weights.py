@@ -11,8 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pivot_testbed.fsutil import cache_dir
 from pivot_testbed.metrics import weights
-from pivot_testbed.metrics.weights import LpipsWeightsError, RestrictedUnpickler, cache_dir, load_weights
+from pivot_testbed.metrics.weights import LpipsWeightsError, RestrictedUnpickler, load_weights
 
 
 @pytest.fixture

@@ -63,10 +63,6 @@ class RunOutcome:
     seconds: float
 
 
-def _sha256(path: Path) -> str:
-    return file_sha256(path)
-
-
 def _git_commit() -> str | None:
     try:
         done = subprocess.run(
@@ -94,7 +90,7 @@ def fingerprint(plan: RunPlan, method: Method, metrics: MetricSettings) -> str:
         "spec": plan.spec.model_dump(mode="json"),
         "method": method.settings(),
         "metrics": metrics.as_dict(),
-        "scene": _sha256(scene_file(plan.scene_dir)),
+        "scene": file_sha256(scene_file(plan.scene_dir)),
     }
     if plan.condition.fits_poses_to_intrinsics and not plan.condition.reuses_poses:
         document["pose_refit_version"] = REFIT_VERSION
@@ -257,8 +253,8 @@ def run_one(plan: RunPlan, run_root: Path, normalization: Normalization, metric_
         spec=plan.spec.model_dump(mode="json"),
         package=f"pivot-testbed {__version__}",
         git_commit=_git_commit(),
-        scene=RunScene(path=str(plan.scene_dir), scene_json_sha256=_sha256(scene_file(plan.scene_dir))),
-        images_sha256={c.id: _sha256(export.out / c.image) for c in cameras},
+        scene=RunScene(path=str(plan.scene_dir), scene_json_sha256=file_sha256(scene_file(plan.scene_dir))),
+        images_sha256={c.id: file_sha256(export.out / c.image) for c in cameras},
         method={"name": method.name, **method.settings()},
         metrics=metrics.as_dict(),
         chamfer=params.as_dict() | {"pose_source": "as the condition chose, in the scene's ENU world"},

@@ -17,7 +17,7 @@ from pivot_testbed.metrics.lpips import Lpips
 from pivot_testbed.metrics.psnr import psnr, psnr_per_frame
 from pivot_testbed.metrics.settings import MetricSettings
 from pivot_testbed.metrics.ssim import gaussian_kernel, ssim, ssim_per_frame
-from pivot_testbed.metrics.weights import LpipsNet, LpipsWeights, LpipsWeightsError, cache_dir, load_weights
+from pivot_testbed.metrics.weights import LpipsNet, LpipsWeights, LpipsWeightsError, load_weights
 
 __all__ = [
     "FrameMetrics",
@@ -29,7 +29,6 @@ __all__ = [
     "LpipsWeightsError",
     "MaskArray",
     "MetricSettings",
-    "cache_dir",
     "gaussian_kernel",
     "load_weights",
     "psnr",

@@ -28,8 +28,7 @@ from typing import Any, Final, Literal, cast
 
 import numpy as np
 
-from pivot_testbed.fsutil import cache_dir as cache_dir  # re-exported: `metrics.cache_dir`
-from pivot_testbed.fsutil import file_sha256
+from pivot_testbed.fsutil import cache_dir, file_sha256
 
 LpipsNet = Literal["alex", "vgg"]
 

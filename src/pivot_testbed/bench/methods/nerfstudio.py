@@ -33,7 +33,7 @@ from pivot_testbed import jsonio
 from pivot_testbed.bench.methods.options import settings_from_options
 from pivot_testbed.bench.methods.protocol import EvalCamera, Method
 from pivot_testbed.export.layout import TRANSFORMS
-from pivot_testbed.fsutil import atomic_write_text
+from pivot_testbed.fsutil import atomic_write_text, cache_dir
 
 ENV_VARIABLE = "PIVOT_NERFSTUDIO_ENV"
 DEFAULT_ENV = Path(__file__).resolve().parents[4] / ".venv-nerfstudio"
@@ -130,7 +130,7 @@ def subprocess_environment(alexnet: Path | None = None) -> dict[str, str]:
 
 def alexnet_features() -> Path:
     """An npz of AlexNet's five convolutions (from the LPIPS weights the metrics use), written once to the cache."""
-    from pivot_testbed.metrics.weights import cache_dir, load_weights  # the metrics package imports torch: only here
+    from pivot_testbed.metrics.weights import load_weights  # the metrics package imports torch: only here
 
     weights = load_weights("alex")
     path = cache_dir() / "nerfstudio" / f"alexnet-features-{weights.source_sha256[:16]}.npz"

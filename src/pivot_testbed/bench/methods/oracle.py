@@ -9,7 +9,6 @@ placement: docs/oracle.md.
 
 from __future__ import annotations
 
-import hashlib
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -26,7 +25,7 @@ from pivot_testbed.bench.methods.protocol import EvalCamera, write_render
 from pivot_testbed.export.layout import IMAGES, MANIFEST
 from pivot_testbed.export.manifest import ExportManifest, read_manifest
 from pivot_testbed.export.split import FrameSplit
-from pivot_testbed.fsutil import atomic_write_text
+from pivot_testbed.fsutil import atomic_write_text, file_sha256
 from pivot_testbed.geometry.alignment import Similarity
 from pivot_testbed.geometry.camera_alignment import align_centres
 from pivot_testbed.geometry.geodesy import reexpress_poses
@@ -101,7 +100,7 @@ def _exported_scene(export_dir: Path, manifest: ExportManifest) -> Scene:
     file = scene_file(Path(manifest.scene.path))
     if not file.is_file():
         raise FileNotFoundError(f"{file}: the scene {export_dir / MANIFEST} names is not there")
-    digest = hashlib.sha256(file.read_bytes()).hexdigest()
+    digest = file_sha256(file)
     if digest != manifest.scene.scene_json_sha256:
         raise ValueError(f"{file}: changed since {export_dir} was exported from it (SHA-256 differs); export again")
     return load_scene(file)

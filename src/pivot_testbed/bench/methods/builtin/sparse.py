@@ -20,9 +20,8 @@ import numpy as np
 import pycolmap
 from numpy.typing import NDArray
 
-from pivot_testbed.fsutil import atomic_open
+from pivot_testbed.fsutil import atomic_open, cache_dir, file_sha256
 from pivot_testbed.geometry.frames import invert_pose
-from pivot_testbed.metrics.weights import cache_dir
 from pivot_testbed.sfm.database import FeatureOptions, PositionPrior, database_from_model, write_position_priors
 from pivot_testbed.sfm.matching import MATCHER_THREADS, MatchingOptions, MatchingPlan, match
 
@@ -122,7 +121,7 @@ def _digest(document: dict[str, Any]) -> str:
 
 def image_digests(model: pycolmap.Reconstruction, image_dir: Path) -> dict[int, str]:
     """SHA-256 of each image file of `model`, by image id."""
-    return {i: hashlib.sha256((image_dir / model.images[i].name).read_bytes()).hexdigest() for i in model.images}
+    return {i: file_sha256(image_dir / model.images[i].name) for i in model.images}
 
 
 def _extraction(options: SparseOptions) -> dict[str, Any]:
