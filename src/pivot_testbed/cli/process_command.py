@@ -15,7 +15,7 @@ from pivot_testbed.progress import show_progress
 from pivot_testbed.scene.enums import YawSource
 from pivot_testbed.scene.io import load_scene, save_scene
 from pivot_testbed.sfm.georegister import GeoRegistrationOptions
-from pivot_testbed.sfm.mapping import MappingOptions, RefineIntrinsics
+from pivot_testbed.sfm.mapping import Mapper, MappingOptions, RefineIntrinsics
 from pivot_testbed.sfm.matching import MatchingPlan
 
 console = Console(stderr=True)
@@ -56,6 +56,14 @@ def process(
         ),
     ] = 8192,
     matching: Annotated[MatchingPlan, typer.Option(help="Matching plan.")] = MatchingPlan.SEQUENTIAL_SPATIAL,
+    mapper: Annotated[
+        Mapper,
+        typer.Option(
+            help="COLMAP mapper: incremental (pose-prior mapper), or global (GLOMAP's approach, pycolmap 4; then "
+            "placed on the measured positions and refined by a prior-aware bundle adjustment). Either is followed "
+            "by the same geo-registration."
+        ),
+    ] = Mapper.INCREMENTAL,
     global_ba_ratio: Annotated[
         float,
         typer.Option(help="Model growth (frames or points) between COLMAP's global bundle adjustments (COLMAP: 1.1)."),
@@ -146,6 +154,7 @@ def process(
         max_image_size=max_image_size,
         max_num_features=max_num_features,
         matching=matching,
+        mapper=mapper,
         mapping=MappingOptions(global_ba_ratio=global_ba_ratio, refine_intrinsics=refine_intrinsics),
         georegistration=GeoRegistrationOptions(gps_correlation_time_s=gps_correlation_time_s, use_attitude=use_attitude)
         if georegister

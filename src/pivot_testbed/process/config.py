@@ -8,7 +8,7 @@ from typing import Any
 
 from pivot_testbed.scene.enums import YawSource
 from pivot_testbed.sfm.georegister import GeoRegistrationOptions
-from pivot_testbed.sfm.mapping import MappingOptions
+from pivot_testbed.sfm.mapping import Mapper, MappingOptions
 from pivot_testbed.sfm.matching import MatchingOptions, MatchingPlan
 
 
@@ -31,8 +31,11 @@ class ProcessConfig:
     matching: MatchingPlan = MatchingPlan.SEQUENTIAL_SPATIAL
     matching_options: MatchingOptions = field(default_factory=MatchingOptions)
     """Neighbours of the sequential+spatial plan."""
+    mapper: Mapper = Mapper.INCREMENTAL
+    """Which COLMAP mapper builds the model (`sfm.mapping.Mapper`); the same geo-registration follows either."""
     mapping: MappingOptions = field(default_factory=MappingOptions)
-    """Incremental mapper settings (global bundle adjustment schedule, threads)."""
+    """Mapper settings (the incremental mapper's global bundle adjustment schedule; threads, models, intrinsics
+    for both)."""
     georegistration: GeoRegistrationOptions | None = field(default_factory=GeoRegistrationOptions)
     """How the model is placed in the ENU world after mapping, from the measured positions and attitudes
     (`sfm.georegister`); None keeps COLMAP's pose-prior placement as it is."""
@@ -72,6 +75,7 @@ class ProcessConfig:
         out = asdict(self)
         out["yaw_source"] = self.yaw_source.value
         out["matching"] = self.matching.value
+        out["mapper"] = self.mapper.value
         out["mapping"] = self.mapping.as_dict()
         out["georegistration"] = None if self.georegistration is None else self.georegistration.as_dict()
         out["calibration_files"] = {k: str(v) for k, v in self.calibration_files.items()}
@@ -79,6 +83,8 @@ class ProcessConfig:
             del out["takeoff_height_m"]
         if not self.drop_outliers:  # likewise
             del out["drop_outliers"]
+        if self.mapper is Mapper.INCREMENTAL:  # likewise
+            del out["mapper"]
         for name, default in (("min_trajectory_registration", 0.8), ("min_scene_registration", 0.9)):
             if out[name] == default:  # the same: the defaults of the registration check leave the fingerprint
                 del out[name]

@@ -29,7 +29,7 @@ from pivot_testbed.scene.model import Pose, Scene
 from pivot_testbed.scene.points import PointCloud, write_points_ply
 from pivot_testbed.sfm.database import SfmCamera, SfmImage, build_database
 from pivot_testbed.sfm.georegister import GeoRegistration, GeoRegistrationOptions, georegister
-from pivot_testbed.sfm.mapping import MIN_MODEL_FRAMES, MappingResult, constant_cameras, map_incremental
+from pivot_testbed.sfm.mapping import MIN_MODEL_FRAMES, MappingResult, constant_cameras, run_mapper
 from pivot_testbed.sfm.matching import match
 from pivot_testbed.sfm.results import SfmResult, read_model, transform_model
 
@@ -327,7 +327,8 @@ def run_sfm_stage(
         held = constant_cameras(
             config.mapping.refine_intrinsics, {camera_ids[camera.key]: camera.intrinsics for camera in cameras}
         )
-        mapping = map_incremental(
+        mapping = run_mapper(
+            config.mapper,
             sfm_dir / "database.db",
             scene_dir / IMAGES_DIR,
             sfm_dir / "models",
@@ -372,6 +373,7 @@ def run_sfm_stage(
         "mean_track_length": track_length,
         "sparse_points": len(points),
         "matching": config.matching.value,
+        "mapper": config.mapper.value,
         "georegistration": models[0].georegistration,
         "georegistration_per_model": {m.index: m.georegistration for m in models},
         "attitude_check_per_model": {m.index: m.attitude_check for m in models},

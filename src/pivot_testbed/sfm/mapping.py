@@ -1,4 +1,4 @@
-"""Incremental mapping with position priors; every model of at least `MIN_MODEL_FRAMES` images is kept."""
+"""Mapping with position priors, incremental or global; every model of at least `MIN_MODEL_FRAMES` images is kept."""
 
 from __future__ import annotations
 
@@ -7,8 +7,10 @@ from collections.abc import Collection
 from dataclasses import asdict, dataclass
 from enum import StrEnum
 from pathlib import Path
-from typing import Any
+from types import ModuleType
+from typing import Any, Protocol
 
+import numpy as np
 import pycolmap
 
 from pivot_testbed.scene.enums import CameraModel
@@ -19,6 +21,18 @@ MIN_MODEL_FRAMES = 10
 """Fewest registered images of a model that is kept (COLMAP's `min_model_size`, whose default this is, set
 explicitly): the mapper drops smaller models itself, and ten frames are enough to place a model by its own
 position priors (three non-collinear ones would do)."""
+
+
+class Mapper(StrEnum):
+    """Which COLMAP mapper builds the model (`pivot process --mapper`)."""
+
+    INCREMENTAL = "incremental"
+    """COLMAP's incremental pose-prior mapper: images registered one by one, with repeated global bundle
+    adjustments, the position priors inside every one."""
+    GLOBAL = "global"
+    """COLMAP's global mapper (the GLOMAP approach, `pycolmap.global_mapping`): rotation averaging, then all
+    positions and points at once, then bundle adjustment; it takes no priors, so each model is then moved onto
+    the priors and refined by one bundle adjustment with them (`map_global`)."""
 
 
 class RefineIntrinsics(StrEnum):
@@ -61,6 +75,14 @@ def constant_cameras(refine: RefineIntrinsics, intrinsics_by_camera_id: dict[int
     if refine is RefineIntrinsics.AUTO:
         return {i for i, intrinsics in intrinsics_by_camera_id.items() if holds_rational_terms_at_zero(intrinsics)}
     return set()
+
+
+def _set_refined_intrinsics(options: Any, refine: RefineIntrinsics) -> None:
+    """`refine`'s groups on COLMAP bundle adjustment options (`refine_focal_length`, `refine_principal_point`,
+    `refine_extra_params`; COLMAP's default, focal and distortion, is `AUTO`'s)."""
+    options.refine_focal_length = refine is not RefineIntrinsics.NONE
+    options.refine_principal_point = refine is RefineIntrinsics.ALL
+    options.refine_extra_params = refine in (RefineIntrinsics.AUTO, RefineIntrinsics.ALL)
 
 
 @dataclass(frozen=True)
@@ -194,3 +216,169 @@ def map_incremental(
     registered = {index: model.num_reg_images() for index, model in models.items()}
     best = max(registered, key=lambda index: (registered[index], -index))
     return MappingResult(models_dir, best, registered)
+
+
+class GlobalMappingApi(Protocol):
+    def __call__(
+        self, database_path: str, image_path: str, output_path: str, options: Any
+    ) -> dict[int, pycolmap.Reconstruction]: ...
+
+
+class GlobalMapperUnavailableError(ValueError):
+    """`--mapper global` with a pycolmap that has no global mapper."""
+
+
+def global_mapping_api(module: ModuleType) -> GlobalMappingApi:
+    """`module.global_mapping` (pycolmap's global mapper, pycolmap >= 4); an error naming the module's version
+    when it lacks it or its options."""
+    api = getattr(module, "global_mapping", None)
+    if api is None or not hasattr(module, "GlobalPipelineOptions"):
+        version = getattr(module, "__version__", "of unknown version")
+        raise GlobalMapperUnavailableError(
+            f"--mapper global needs pycolmap's global mapper (pycolmap.global_mapping, pycolmap 4 or newer); the "
+            f"installed pycolmap {version} lacks it: use --mapper incremental, or install pycolmap 4"
+        )
+    return api
+
+
+def global_pipeline_options(
+    options: MappingOptions, seed: int, constant_camera_ids: Collection[int] = ()
+) -> pycolmap.GlobalPipelineOptions:
+    """COLMAP's global mapper options for these settings, on the CPU with `options.num_threads` threads.
+
+    The global mapper's own bundle adjustments cannot hold single cameras: with `constant_camera_ids`, they hold
+    every camera's intrinsics, and the prior-aware bundle adjustment after it (`map_global`) frees the others."""
+    pipeline = pycolmap.GlobalPipelineOptions()
+    pipeline.min_model_size = MIN_MODEL_FRAMES
+    pipeline.multiple_models = options.multiple_models
+    pipeline.random_seed = seed
+    pipeline.num_threads = options.num_threads
+    mapper = pipeline.mapper
+    mapper.random_seed = seed
+    mapper.num_threads = options.num_threads
+    mapper.rotation_averaging.random_seed = seed
+    mapper.global_positioning.random_seed = seed
+    mapper.global_positioning.use_gpu = False
+    mapper.retriangulation.random_seed = seed
+    bundle = mapper.bundle_adjustment
+    bundle.ceres.use_gpu = False
+    bundle.ceres.solver_options.num_threads = options.num_threads
+    _set_refined_intrinsics(bundle, RefineIntrinsics.NONE if constant_camera_ids else options.refine_intrinsics)
+    return pipeline
+
+
+def _prior_positions(database_path: Path) -> tuple[dict[int, np.ndarray], list[pycolmap.PosePrior]]:
+    """Measured positions by COLMAP image id, and the database's pose priors as they are."""
+    database = pycolmap.Database.open(str(database_path))
+    try:
+        priors = [p for p in database.read_all_pose_priors() if p.has_position()]
+        by_data = {image.data_id.id: image.image_id for image in database.read_all_images()}
+    finally:
+        database.close()
+    return {by_data[p.corr_data_id.id]: np.asarray(p.position, dtype=np.float64) for p in priors}, priors
+
+
+PRIOR_ALIGNMENT_SIGMAS = 3.0
+"""The prior alignment's RANSAC inlier threshold, in prior sigmas (the median of the priors' stated 1-sigma
+radii, `sqrt(trace(covariance))`; 1 without one, COLMAP's fallback)."""
+
+
+def _alignment_threshold(priors: list[pycolmap.PosePrior]) -> float:
+    radii = [float(np.sqrt(np.trace(p.position_covariance))) if p.has_position_cov() else 1.0 for p in priors] or [1.0]
+    return PRIOR_ALIGNMENT_SIGMAS * float(np.median(radii))
+
+
+def refine_with_priors(
+    reconstruction: pycolmap.Reconstruction,
+    priors: list[pycolmap.PosePrior],
+    positions_by_image_id: dict[int, np.ndarray],
+    options: MappingOptions,
+    constant_camera_ids: Collection[int],
+) -> None:
+    """Move a model from the global mapper onto the position priors (a RANSAC Sim3 of its camera centres),
+    then refine it in one bundle adjustment with the priors (COLMAP's pose-prior bundle adjuster, the robust
+    prior loss the incremental mapper uses); in place. An error when too few of its images have priors."""
+    image_ids = [i for i in reconstruction.reg_image_ids() if i in positions_by_image_id]
+    if len(image_ids) < 3:
+        raise ValueError(f"a global model has {len(image_ids)} images with position priors; 3 are needed to place it")
+    ransac = pycolmap.RANSACOptions()
+    ransac.max_error = _alignment_threshold(priors)
+    ransac.random_seed = 0
+    names = [reconstruction.image(i).name for i in image_ids]
+    locations = np.array([positions_by_image_id[i] for i in image_ids])
+    model_from_priors = pycolmap.align_reconstruction_to_locations(
+        reconstruction, names, locations, min_common_images=3, ransac_options=ransac
+    )
+    if model_from_priors is None:
+        raise ValueError("a global model could not be aligned to its position priors (RANSAC found no similarity)")
+    reconstruction.transform(model_from_priors)
+
+    bundle = pycolmap.BundleAdjustmentOptions()
+    _set_refined_intrinsics(bundle, options.refine_intrinsics)
+    bundle.ceres.use_gpu = False
+    bundle.ceres.solver_options.num_threads = options.num_threads
+    prior_options = pycolmap.PosePriorBundleAdjustmentOptions()
+    prior_options.alignment_ransac = ransac
+    prior_options.ceres.prior_position_loss_function_type = pycolmap.LossFunctionType.CAUCHY
+    config = pycolmap.BundleAdjustmentConfig()
+    for image_id in reconstruction.reg_image_ids():
+        config.add_image(image_id)
+    for camera_id in constant_camera_ids:
+        if reconstruction.exists_camera(camera_id):
+            config.set_constant_cam_intrinsics(camera_id)
+    pycolmap.create_pose_prior_bundle_adjuster(bundle, prior_options, config, priors, reconstruction).solve()
+
+
+def map_global(
+    database_path: Path,
+    image_root: Path,
+    models_dir: Path,
+    seed: int = 0,
+    options: MappingOptions | None = None,
+    constant_camera_ids: Collection[int] = (),
+) -> MappingResult:
+    """Run COLMAP's global mapper into `models_dir`, then place and refine each model by the position priors
+    (`refine_with_priors`); `options` gives the threads, models and intrinsics (its incremental bundle
+    adjustment schedule does not apply). An error naming the version when pycolmap has no global mapper."""
+    api = global_mapping_api(pycolmap)
+    options = options or MappingOptions()
+    quiet_colmap()
+    if models_dir.exists():
+        shutil.rmtree(models_dir)
+    models_dir.mkdir(parents=True)
+    pipeline = global_pipeline_options(options, seed, constant_camera_ids)
+    models = api(str(database_path), str(image_root), str(models_dir), options=pipeline)
+    models = {index: model for index, model in models.items() if model.num_reg_images() > 0}
+    if not models:
+        raise ValueError(
+            f"COLMAP's global mapper registered no images ({database_path}): too few features or matches; "
+            "check the images, or try --mapper incremental"
+        )
+    positions, priors = _prior_positions(database_path)
+    for index, model in models.items():
+        refine_with_priors(model, priors, positions, options, constant_camera_ids)
+        if options.extract_colors:
+            model.extract_colors_for_all_images(str(image_root))
+        out = models_dir / str(index)
+        out.mkdir(exist_ok=True)
+        model.write(str(out))
+    registered = {index: model.num_reg_images() for index, model in models.items()}
+    best = max(registered, key=lambda index: (registered[index], -index))
+    return MappingResult(models_dir, best, registered)
+
+
+def run_mapper(
+    mapper: Mapper,
+    database_path: Path,
+    image_root: Path,
+    models_dir: Path,
+    seed: int = 0,
+    options: MappingOptions | None = None,
+    constant_camera_ids: Collection[int] = (),
+) -> MappingResult:
+    """`map_incremental` (with priors) or `map_global`."""
+    if mapper is Mapper.GLOBAL:
+        return map_global(database_path, image_root, models_dir, seed, options, constant_camera_ids)
+    return map_incremental(
+        database_path, image_root, models_dir, seed=seed, options=options, constant_camera_ids=constant_camera_ids
+    )

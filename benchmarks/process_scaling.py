@@ -1,0 +1,280 @@
+"""How `pivot process` grows with the scene: 250 to 2,000 frames of the same world (issue 22).
+
+For each size N, the capture `benchmarks/scaling_captures.py` writes (the `full` preset's world and flights,
+N frames, 640 pixels wide) is processed with the default matching plan and the settings `pivot demo` uses
+for 640-pixel images (1500 SIFT features, global bundle adjustments after 1.7x growth), each run in its own
+process (so that its peak memory is its own), and measured: wall and CPU seconds per step (the process
+stage's own timings), peak resident memory, the share of frames registered, the optimized poses against
+the truth (medians, no alignment: `pivot info --ground-truth`'s numbers) beside the noise floor (the TRUE
+poses placed by the pipeline's estimator from the same measurements), and the matching plan's pairs per
+frame (rows of COLMAP's database: pairs matched, and pairs verified with inliers).
+
+`--mapper global` also maps every size with COLMAP's global mapper (`sfm.mapping.map_global`) on a copy of
+the incremental run's database (the same features and matches: those steps' times are the incremental
+run's), then places its models with the same geo-registration (`process.sfm_stage.place_models`).
+
+The table (`scaling.md`) gives each step's fitted growth exponent (the slope of log time against log N over
+all sizes) and the total CPU time's exponent from the second size on (the issue's target: at most 1.3 from
+500 to 2,000 frames); `scaling.png` plots CPU seconds per step and pairs per frame against N, log-log.
+The timings are taken on a machine shared with other jobs: compare sizes and mappers by CPU seconds.
+
+    .venv/bin/python benchmarks/process_scaling.py WORK 250 500 1000 [--mapper global]
+    # results resume: a size and mapper already measured (WORK/results/<N>-<mapper>.json) is not run again
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import shutil
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pivot_testbed.cli.demo_command import DEMO_FEATURES, DEMO_GLOBAL_BA_RATIO
+from pivot_testbed.fsutil import atomic_write_text
+from pivot_testbed.geometry.errors import pose_errors
+from pivot_testbed.process.config import ProcessConfig
+from pivot_testbed.process.pipeline import process_capture
+from pivot_testbed.process.sfm_stage import georegister_poses, place_models
+from pivot_testbed.scene.enums import PoseSource
+from pivot_testbed.scene.io import load_scene
+from pivot_testbed.scene.model import Scene
+from pivot_testbed.sfm.georegister import GeoRegistrationOptions
+from pivot_testbed.sfm.mapping import Mapper, MappingOptions, map_global
+from pivot_testbed.synth.ground_truth import read_ground_truth
+from pivot_testbed.synth.truth_in_scene import true_poses_in_scene
+
+sys.path.insert(0, str(Path(__file__).parent))
+from scaling_captures import ensure_capture
+
+STEPS = ("sfm.features", "sfm.matching", "sfm.mapping", "sfm.georegistration")
+"""The process stage's COLMAP steps (its own timing keys)."""
+
+
+def scaling_config(mapper: Mapper = Mapper.INCREMENTAL) -> ProcessConfig:
+    """The default plan with `pivot demo`'s settings for 640-pixel images."""
+    return ProcessConfig(
+        max_num_features=DEMO_FEATURES, mapping=MappingOptions(global_ba_ratio=DEMO_GLOBAL_BA_RATIO), mapper=mapper
+    )
+
+
+def pair_counts(database: Path) -> dict[str, int]:
+    """Image pairs the matching plan compared (`matches` rows) and verified (two-view geometries with inliers)."""
+    with sqlite3.connect(f"file:{database}?mode=ro", uri=True) as connection:
+        matched = connection.execute("SELECT COUNT(*) FROM matches").fetchone()[0]
+        verified = connection.execute("SELECT COUNT(*) FROM two_view_geometries WHERE rows > 0").fetchone()[0]
+    return {"pairs_matched": int(matched), "pairs_verified": int(verified)}
+
+
+def pose_accuracy(scene: Scene, capture: Path, world_from_cam_by_frame: dict[str, np.ndarray]) -> dict[str, float]:
+    """Median centre (m) and orientation (deg) errors of placed poses against the truth, no alignment; and the
+    floor: the true poses placed by the pipeline's estimator from the same measurements."""
+    truth = true_poses_in_scene(scene, read_ground_truth(capture))
+    ids = sorted(world_from_cam_by_frame)
+    errors = pose_errors(np.array([world_from_cam_by_frame[i] for i in ids]), np.array([truth[i] for i in ids]))
+    recorded = scene.provenance.get("process", {}).get("georegistration")
+    options = GeoRegistrationOptions(**recorded) if recorded else GeoRegistrationOptions()
+    all_ids = [f.id for f in scene.frames()]
+    all_truth = np.array([truth[i] for i in all_ids])
+    placed_truth = georegister_poses(scene, truth, options).transform.apply_poses(all_truth)
+    floor = pose_errors(placed_truth, all_truth)
+    return {
+        "translation_median_m": float(np.median(errors.translation_m)),
+        "rotation_median_deg": float(np.median(errors.rotation_deg)),
+        "floor_translation_median_m": float(np.median(floor.translation_m)),
+        "floor_rotation_median_deg": float(np.median(floor.rotation_deg)),
+    }
+
+
+def _peak_memory_mib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: kilobytes
+
+
+def measure_incremental(capture: Path, scene_dir: Path) -> dict[str, Any]:
+    """Process `capture` into `scene_dir` from scratch and measure it."""
+    if scene_dir.exists():
+        shutil.rmtree(scene_dir)
+    report = process_capture(capture, scene_dir, scaling_config())
+    scene = report.scene
+    assert scene is not None and scene.stats is not None
+    optimized = {f.id: f.poses[PoseSource.OPTIMIZED].matrix for f in scene.frames() if f.registered}
+    return {
+        "frames": scene.stats.frames,
+        "registered": scene.stats.registered,
+        "wall_s": report.seconds,
+        "cpu_s": report.cpu_seconds,
+        "peak_memory_mib": _peak_memory_mib(),
+        **pair_counts(scene_dir / "sfm" / "database.db"),
+        **pose_accuracy(scene, capture, optimized),
+    }
+
+
+def measure_global(capture: Path, incremental_scene: Path, incremental: dict[str, Any], work: Path) -> dict[str, Any]:
+    """Map the incremental run's database with the global mapper and place its models; the other steps' times
+    are the incremental run's."""
+    scene = load_scene(incremental_scene)
+    config = scaling_config(Mapper.GLOBAL)
+    if work.exists():
+        shutil.rmtree(work)
+    work.mkdir(parents=True)
+    database = work / "database.db"
+    shutil.copyfile(incremental_scene / "sfm" / "database.db", database)
+    wall_s = dict(incremental["wall_s"])
+    cpu_s = dict(incremental["cpu_s"])
+    wall, cpu = time.perf_counter(), time.process_time()
+    mapping = map_global(database, incremental_scene / "images", work / "models", config.seed, config.mapping)
+    wall_s["sfm.mapping"], cpu_s["sfm.mapping"] = time.perf_counter() - wall, time.process_time() - cpu
+    wall, cpu = time.perf_counter(), time.process_time()
+    models, _ = place_models(scene, mapping, config)
+    wall_s["sfm.georegistration"], cpu_s["sfm.georegistration"] = time.perf_counter() - wall, time.process_time() - cpu
+    for timings in (wall_s, cpu_s):
+        timings["sfm"] = sum(timings[step] for step in STEPS)
+    by_name = {f.image.removeprefix("images/"): f.id for f in scene.frames()}
+    placed: dict[str, np.ndarray] = {}
+    for model in models:  # largest first: a frame in several models takes the largest's pose, as in the stage
+        for name, pose in model.result.world_from_cam.items():
+            placed.setdefault(by_name[name], pose)
+    return {
+        "frames": incremental["frames"],
+        "registered": len(placed),
+        "wall_s": wall_s,
+        "cpu_s": cpu_s,
+        "peak_memory_mib": _peak_memory_mib(),
+        "pairs_matched": incremental["pairs_matched"],
+        "pairs_verified": incremental["pairs_verified"],
+        **pose_accuracy(scene, capture, placed),
+    }
+
+
+def total(timings: dict[str, float]) -> float:
+    """The stages' total (the step keys, `sfm.*`, are inside `sfm`)."""
+    return sum(v for k, v in timings.items() if "." not in k)
+
+
+def growth_exponent(frames: list[int], seconds: list[float]) -> float:
+    """Slope of log(seconds) against log(frames), least squares."""
+    return float(np.polyfit(np.log(frames), np.log(seconds), 1)[0])
+
+
+def _row(mapper: str, r: dict[str, Any]) -> str:
+    cpu, wall = r["cpu_s"], r["wall_s"]
+    steps = " | ".join(f"{cpu[s]:.0f}" for s in STEPS)
+    return (
+        f"| {mapper} | {r['frames']} | {r['registered'] / r['frames']:.1%} | {steps} | {total(cpu):.0f} | "
+        f"{total(wall):.0f} | {r['peak_memory_mib']:.0f} | {r['pairs_matched'] / r['frames']:.1f} | "
+        f"{r['pairs_verified'] / r['frames']:.1f} | {r['translation_median_m']:.3f} / {r['rotation_median_deg']:.3f} | "
+        f"{r['floor_translation_median_m']:.3f} |"
+    )
+
+
+def report(results: dict[str, list[dict[str, Any]]], out: Path) -> str:
+    """The markdown table with growth exponents, and the log-log plot, written to `out`."""
+    lines = [
+        "| mapper | frames | registered | features CPU-s | matching CPU-s | mapping CPU-s | georegistration CPU-s "
+        "| total CPU-s | total wall-s | peak memory MiB | pairs matched / frame | pairs verified / frame "
+        "| optimized vs truth m / deg (median) | floor m |",
+        "|---" * 14 + "|",
+    ]
+    for mapper, runs in results.items():
+        lines += [_row(mapper, r) for r in runs]
+    lines.append("")
+    for mapper, runs in results.items():
+        if len(runs) < 2:
+            continue
+        frames = [r["frames"] for r in runs]
+        exponents = ", ".join(
+            f"{s.removeprefix('sfm.')} {growth_exponent(frames, [r['cpu_s'][s] for r in runs]):.2f}" for s in STEPS
+        )
+        line = f"- {mapper}: CPU-time growth exponents over {frames[0]}-{frames[-1]} frames: {exponents}, total " + (
+            f"{growth_exponent(frames, [total(r['cpu_s']) for r in runs]):.2f}"
+        )
+        if len(runs) > 2:
+            tail = runs[1:]
+            line += (
+                f"; total from {tail[0]['frames']} to {tail[-1]['frames']} frames "
+                f"{growth_exponent([r['frames'] for r in tail], [total(r['cpu_s']) for r in tail]):.2f}"
+            )
+        lines.append(line)
+    table = "\n".join(lines) + "\n"
+    atomic_write_text(out / "scaling.md", table)
+    _plot(results, out / "scaling.png")
+    return table
+
+
+def _plot(results: dict[str, list[dict[str, Any]]], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, (times, pairs) = plt.subplots(1, 2, figsize=(11, 4.2))
+    styles = {"incremental": "-", "global": "--"}
+    for mapper, runs in results.items():
+        frames = [r["frames"] for r in runs]
+        for index, step in enumerate((*STEPS, "total")):
+            seconds = [total(r["cpu_s"]) if step == "total" else r["cpu_s"][step] for r in runs]
+            times.plot(frames, seconds, styles.get(mapper, ":"), marker="o", color=f"C{index}",
+                       label=f"{step.removeprefix('sfm.')} ({mapper})")  # fmt: skip
+    first = next(iter(results.values()))
+    sizes = np.array([r["frames"] for r in first])
+    times.plot(sizes, first[0]["cpu_s"]["sfm.mapping"] * (sizes / sizes[0]) ** 2, ":", color="grey",
+               label="N^2 (from the first mapping)")  # fmt: skip
+    times.set(xscale="log", yscale="log", xlabel="frames N", ylabel="CPU seconds", title="CPU time per step")
+    times.legend(fontsize=7)
+    for key, label in (("pairs_matched", "matched"), ("pairs_verified", "verified")):
+        pairs.plot(sizes, [r[key] / r["frames"] for r in first], marker="o", label=f"pairs {label} per frame")
+    pairs.plot(sizes, (sizes - 1) / 2, ":", color="grey", label="exhaustive: (N-1)/2 per frame")
+    pairs.set(xscale="log", yscale="log", xlabel="frames N", ylabel="pairs per frame", title="matching plan")
+    pairs.legend(fontsize=7)
+    figure.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(path.name + ".partial.png")
+    figure.savefig(partial, dpi=110)
+    partial.replace(path)
+    plt.close(figure)
+
+
+def _measure_one(capture: Path, work: Path, frames: int, mapper: Mapper) -> None:
+    """In this (child) process: measure one size with one mapper into WORK/results/<frames>-<mapper>.json."""
+    incremental_scene = work / f"scene-{frames}-incremental"
+    if mapper is Mapper.INCREMENTAL:
+        result = measure_incremental(capture, incremental_scene)
+    else:
+        incremental = json.loads((work / "results" / f"{frames}-incremental.json").read_text())
+        result = measure_global(capture, incremental_scene, incremental, work / f"global-{frames}")
+    (work / "results").mkdir(parents=True, exist_ok=True)
+    atomic_write_text(work / "results" / f"{frames}-{mapper.value}.json", json.dumps(result, indent=1))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("work", type=Path)
+    parser.add_argument("frames", type=int, nargs="*")
+    parser.add_argument("--mapper", type=Mapper, action="append", default=[Mapper.INCREMENTAL])
+    parser.add_argument("--one", type=int, help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    mappers = list(dict.fromkeys(args.mapper))
+    if args.one is not None:
+        _measure_one(ensure_capture(args.work, args.one), args.work, args.one, mappers[-1])
+        return
+    for frames in sorted(args.frames):
+        for mapper in mappers:
+            if not (args.work / "results" / f"{frames}-{mapper.value}.json").is_file():
+                command = [sys.executable, __file__, str(args.work), "--one", str(frames), "--mapper", mapper.value]
+                subprocess.run(command, check=True)
+    results: dict[str, list[dict[str, Any]]] = {}
+    for mapper in mappers:
+        found = [args.work / "results" / f"{n}-{mapper.value}.json" for n in sorted(args.frames)]
+        results[mapper.value] = [json.loads(p.read_text()) for p in found if p.is_file()]
+    print(report(results, args.work), flush=True)
+
+
+if __name__ == "__main__":
+    main()

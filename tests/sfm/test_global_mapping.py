@@ -1,0 +1,60 @@
+"""`--mapper global`: COLMAP's global mapper, placed by the priors and the same geo-registration (issue 22)."""
+
+from __future__ import annotations
+
+import shutil
+import types
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from pivot_testbed.geometry.errors import pose_errors
+from pivot_testbed.process.config import ProcessConfig
+from pivot_testbed.process.pipeline import Stage, process_capture
+from pivot_testbed.scene.enums import PoseSource
+from pivot_testbed.sfm.mapping import GlobalMapperUnavailableError, Mapper, global_mapping_api
+from pivot_testbed.synth.ground_truth import GroundTruth
+from pivot_testbed.synth.truth_in_scene import true_poses_in_scene
+
+
+def test_a_pycolmap_without_the_global_mapper_is_an_error_naming_its_version() -> None:
+    older = types.ModuleType("pycolmap")
+    older.__version__ = "3.11.1"  # type: ignore[attr-defined]
+    older.incremental_mapping = lambda *args, **kwargs: {}  # type: ignore[attr-defined]
+    with pytest.raises(GlobalMapperUnavailableError, match=r"installed pycolmap 3\.11\.1 lacks it"):
+        global_mapping_api(older)
+
+
+def test_the_installed_pycolmap_has_the_global_mapper() -> None:
+    import pycolmap
+
+    assert global_mapping_api(pycolmap) is pycolmap.global_mapping
+
+
+def test_the_mapper_is_in_the_fingerprint_only_when_not_the_default() -> None:
+    assert "mapper" not in ProcessConfig().as_dict()  # scenes processed before the option resume
+    assert ProcessConfig(mapper=Mapper.GLOBAL).as_dict()["mapper"] == "global"
+
+
+def test_global_mapping_registers_and_places_the_tiny_capture(
+    colmap: Any, tiny_dir: Path, tiny_scene: Path, tiny_truth: GroundTruth, tmp_path: Path
+) -> None:
+    scene_dir = tmp_path / "tiny"
+    shutil.copytree(tiny_scene, scene_dir)  # processed with the incremental mapper: the rerun redoes mapping
+    report = process_capture(tiny_dir, scene_dir, ProcessConfig(mapper=Mapper.GLOBAL))
+    assert Stage.SFM in report.ran
+    scene = report.scene
+    assert scene is not None and scene.stats is not None
+    assert scene.provenance["process"]["mapper"] == "global"
+    assert scene.provenance["sfm"]["mapper"] == "global"
+    assert scene.stats.registered >= 0.95 * scene.stats.frames
+    truth = true_poses_in_scene(scene, tiny_truth)
+    frames = [f for f in scene.frames() if f.registered]
+    true = np.array([truth[f.id] for f in frames])
+    optimized = pose_errors(np.array([f.poses[PoseSource.OPTIMIZED].matrix for f in frames]), true)
+    measured = pose_errors(np.array([f.poses[PoseSource.MEASURED].matrix for f in frames]), true)
+    # placed in the world, and better than the measurements it was placed by
+    assert np.median(optimized.translation_m) < np.median(measured.translation_m)
+    assert np.median(optimized.rotation_deg) < 0.5 * np.median(measured.rotation_deg)
