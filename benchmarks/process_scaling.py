@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from pivot_testbed.cli.demo_command import DEMO_FEATURES, DEMO_GLOBAL_BA_RATIO
 from pivot_testbed.fsutil import atomic_write_text
@@ -48,11 +49,14 @@ from pivot_testbed.scene.io import load_scene
 from pivot_testbed.scene.model import Scene
 from pivot_testbed.sfm.georegister import GeoRegistrationOptions
 from pivot_testbed.sfm.mapping import Mapper, MappingOptions, map_global
+from pivot_testbed.sfm.matching import MatchingOptions
+from pivot_testbed.synth.capture import plan_capture
 from pivot_testbed.synth.ground_truth import read_ground_truth
+from pivot_testbed.synth.presets import SynthConfig
 from pivot_testbed.synth.truth_in_scene import true_poses_in_scene
 
 sys.path.insert(0, str(Path(__file__).parent))
-from scaling_captures import ensure_capture
+from scaling_captures import ensure_capture, scaled_preset
 
 STEPS = ("sfm.features", "sfm.matching", "sfm.mapping", "sfm.georegistration")
 """The process stage's COLMAP steps (its own timing keys)."""
@@ -91,6 +95,33 @@ def pose_accuracy(scene: Scene, capture: Path, world_from_cam_by_frame: dict[str
         "floor_translation_median_m": float(np.median(floor.translation_m)),
         "floor_rotation_median_deg": float(np.median(floor.rotation_deg)),
     }
+
+
+def plan_pairs(positions_m: np.ndarray, options: MatchingOptions) -> int:
+    """Image pairs the `sequential+spatial` plan compares, from the measured positions of the images in
+    COLMAP's order (their names): each image with the next `sequential_overlap` (COLMAP's sequential pairing,
+    not quadratic), and with its `spatial_neighbors` nearest within `spatial_max_distance` (COLMAP's spatial
+    pairing, height included); both directions counted once. On the 269-frame capture this gives the
+    database's 3,645 pairs exactly."""
+    count = len(positions_m)
+    pairs = {(i, j) for i in range(count) for j in range(i + 1, min(count, i + options.sequential_overlap + 1))}
+    if options.spatial_neighbors:
+        distances, neighbours = cKDTree(positions_m).query(positions_m, k=min(count, options.spatial_neighbors + 1))
+        for i in range(count):
+            for distance, j in zip(distances[i], neighbours[i], strict=True):
+                if j != i and distance <= options.spatial_max_distance:
+                    pairs.add((min(i, int(j)), max(i, int(j))))
+    return len(pairs)
+
+
+def planned_pairs_per_frame(frames: int) -> tuple[int, float]:
+    """The capture of `frames` planned (nothing rendered): its frame count and the default plan's pairs per
+    frame, from the true camera centres (the measured ones differ by the GPS noise, metres against the 60 m
+    neighbourhood)."""
+    plan = plan_capture(SynthConfig(preset=scaled_preset(frames)))
+    flights = sorted(plan.flights, key=lambda flight: flight.trajectory.name)
+    positions = np.concatenate([flight.trajectory.shots.position_enu_m for flight in flights])
+    return len(positions), plan_pairs(positions, MatchingOptions()) / len(positions)
 
 
 def _peak_memory_mib() -> float:
@@ -174,8 +205,9 @@ def _row(mapper: str, r: dict[str, Any]) -> str:
     )
 
 
-def report(results: dict[str, list[dict[str, Any]]], out: Path) -> str:
-    """The markdown table with growth exponents, and the log-log plot, written to `out`."""
+def report(results: dict[str, list[dict[str, Any]]], planned: list[tuple[int, float]], out: Path) -> str:
+    """The markdown table with growth exponents, the planned pairs per frame, and the log-log plot, written to
+    `out`."""
     lines = [
         "| mapper | frames | registered | features CPU-s | matching CPU-s | mapping CPU-s | georegistration CPU-s "
         "| total CPU-s | total wall-s | peak memory MiB | pairs matched / frame | pairs verified / frame "
@@ -202,13 +234,18 @@ def report(results: dict[str, list[dict[str, Any]]], out: Path) -> str:
                 f"{growth_exponent([r['frames'] for r in tail], [total(r['cpu_s']) for r in tail]):.2f}"
             )
         lines.append(line)
+    if planned:
+        lines.append(
+            "- the default plan's pairs per frame, planned captures (nothing rendered): "
+            + ", ".join(f"{frames} frames {per_frame:.1f}" for frames, per_frame in planned)
+        )
     table = "\n".join(lines) + "\n"
     atomic_write_text(out / "scaling.md", table)
-    _plot(results, out / "scaling.png")
+    _plot(results, planned, out / "scaling.png")
     return table
 
 
-def _plot(results: dict[str, list[dict[str, Any]]], path: Path) -> None:
+def _plot(results: dict[str, list[dict[str, Any]]], planned: list[tuple[int, float]], path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -229,8 +266,11 @@ def _plot(results: dict[str, list[dict[str, Any]]], path: Path) -> None:
     times.set(xscale="log", yscale="log", xlabel="frames N", ylabel="CPU seconds", title="CPU time per step")
     times.legend(fontsize=7)
     for key, label in (("pairs_matched", "matched"), ("pairs_verified", "verified")):
-        pairs.plot(sizes, [r[key] / r["frames"] for r in first], marker="o", label=f"pairs {label} per frame")
-    pairs.plot(sizes, (sizes - 1) / 2, ":", color="grey", label="exhaustive: (N-1)/2 per frame")
+        pairs.plot(sizes, [r[key] / r["frames"] for r in first], "o", label=f"pairs {label} per frame (COLMAP)")
+    planned_sizes = np.array([frames for frames, _ in planned] or sizes)
+    if planned:
+        pairs.plot(planned_sizes, [p for _, p in planned], "-x", label="planned pairs per frame")
+    pairs.plot(planned_sizes, (planned_sizes - 1) / 2, ":", color="grey", label="exhaustive: (N-1)/2 per frame")
     pairs.set(xscale="log", yscale="log", xlabel="frames N", ylabel="pairs per frame", title="matching plan")
     pairs.legend(fontsize=7)
     figure.tight_layout()
@@ -258,6 +298,8 @@ def main() -> None:
     parser.add_argument("work", type=Path)
     parser.add_argument("frames", type=int, nargs="*")
     parser.add_argument("--mapper", type=Mapper, action="append", default=[Mapper.INCREMENTAL])
+    parser.add_argument("--plan", type=int, nargs="*", default=[250, 500, 1000, 2000],
+                        help="sizes whose planned pairs per frame are counted (nothing rendered)")  # fmt: skip
     parser.add_argument("--one", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
     mappers = list(dict.fromkeys(args.mapper))
@@ -273,7 +315,8 @@ def main() -> None:
     for mapper in mappers:
         found = [args.work / "results" / f"{n}-{mapper.value}.json" for n in sorted(args.frames)]
         results[mapper.value] = [json.loads(p.read_text()) for p in found if p.is_file()]
-    print(report(results, args.work), flush=True)
+    planned = [planned_pairs_per_frame(frames) for frames in sorted(args.plan)]
+    print(report(results, planned, args.work), flush=True)
 
 
 if __name__ == "__main__":
