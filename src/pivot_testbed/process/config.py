@@ -8,7 +8,7 @@ from typing import Any
 
 from pivot_testbed.scene.enums import YawSource
 from pivot_testbed.sfm.georegister import GeoRegistrationOptions
-from pivot_testbed.sfm.mapping import Mapper, MappingOptions
+from pivot_testbed.sfm.mapping import Mapper, MappingOptions, check_mapper_available
 from pivot_testbed.sfm.matching import MatchingOptions, MatchingPlan
 
 
@@ -70,6 +70,7 @@ class ProcessConfig:
         for name in ("min_trajectory_registration", "min_scene_registration"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must be a share in [0, 1], got {getattr(self, name)!r}")
+        check_mapper_available(self.mapper)  # before any stage runs, not after the features and matches
 
     def as_dict(self) -> dict[str, Any]:
         out = asdict(self)

@@ -241,6 +241,12 @@ def global_mapping_api(module: ModuleType) -> GlobalMappingApi:
     return api
 
 
+def check_mapper_available(mapper: Mapper) -> None:
+    """Fail before any work when `mapper` is global and the installed pycolmap has no global mapper."""
+    if mapper is Mapper.GLOBAL:
+        global_mapping_api(pycolmap)
+
+
 def global_pipeline_options(
     options: MappingOptions, seed: int, constant_camera_ids: Collection[int] = ()
 ) -> pycolmap.GlobalPipelineOptions:
