@@ -8,7 +8,7 @@ from typing import Any
 
 from pivot_testbed.scene.enums import YawSource
 from pivot_testbed.sfm.georegister import GeoRegistrationOptions
-from pivot_testbed.sfm.mapping import MappingOptions
+from pivot_testbed.sfm.mapping import Mapper, MappingOptions, check_mapper_available
 from pivot_testbed.sfm.matching import MatchingOptions, MatchingPlan
 
 DEFAULT_MAX_NUM_FEATURES = 8192
@@ -33,8 +33,11 @@ class ProcessConfig:
     matching: MatchingPlan = MatchingPlan.SEQUENTIAL_SPATIAL
     matching_options: MatchingOptions = field(default_factory=MatchingOptions)
     """Neighbours of the sequential+spatial plan."""
+    mapper: Mapper = Mapper.INCREMENTAL
+    """Which COLMAP mapper builds the model (`sfm.mapping.Mapper`); the same geo-registration follows either."""
     mapping: MappingOptions = field(default_factory=MappingOptions)
-    """Incremental mapper settings (global bundle adjustment schedule, threads)."""
+    """Mapper settings (the incremental mapper's global bundle adjustment schedule; threads, models, intrinsics
+    for both)."""
     georegistration: GeoRegistrationOptions | None = field(default_factory=GeoRegistrationOptions)
     """How the model is placed in the ENU world after mapping, from the measured positions and attitudes
     (`sfm.georegister`); None keeps COLMAP's pose-prior placement as it is."""
@@ -72,6 +75,7 @@ class ProcessConfig:
         for name in ("min_trajectory_registration", "min_scene_registration"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must be a share in [0, 1], got {getattr(self, name)!r}")
+        check_mapper_available(self.mapper)  # before any stage runs, not after the features and matches
 
     def retry_config(self) -> ProcessConfig:
         """The settings of the retry: twice the sequential overlap, three times the spatial neighbours (at
@@ -92,6 +96,7 @@ class ProcessConfig:
         out = asdict(self)
         out["yaw_source"] = self.yaw_source.value
         out["matching"] = self.matching.value
+        out["mapper"] = self.mapper.value
         out["mapping"] = self.mapping.as_dict()
         out["georegistration"] = None if self.georegistration is None else self.georegistration.as_dict()
         out["calibration_files"] = {k: str(v) for k, v in self.calibration_files.items()}
@@ -101,6 +106,8 @@ class ProcessConfig:
             del out["drop_outliers"]
         if self.retry_registration:  # likewise: the retry runs only where a trajectory did not register
             del out["retry_registration"]
+        if self.mapper is Mapper.INCREMENTAL:  # likewise
+            del out["mapper"]
         for name, default in (("min_trajectory_registration", 0.8), ("min_scene_registration", 0.9)):
             if out[name] == default:  # the same: the defaults of the registration check leave the fingerprint
                 del out[name]
