@@ -56,6 +56,12 @@ def test_model_round_trip(tmp_path: Path, scene_dir: Path, poses: str, intrinsic
     points = np.array([p.xyz for p in model.points3D.values()])
     assert all(p.track.length() == 0 for p in model.points3D.values())
     original = read_points_ply(scene_dir / POINTS).positions_m
+    # in the training cameras' frame: moved from the optimized poses' unless the translations are the optimized ones
+    moved = manifest["points_alignment"]
+    assert (moved is None) == (poses[0] == "O")
+    if moved is not None:
+        rotation, translation = np.asarray(moved["rotation"]), np.asarray(moved["translation_m"])
+        original = moved["scale"] * original @ rotation.T + translation
     np.testing.assert_allclose(np.sort(undo_points(similarity, points), axis=0), np.sort(original, axis=0), atol=1e-4)
     # Evaluation frames are not in the model but in eval_cameras.json.
     evaluated = {c["id"] for c in read_json(out / "eval_cameras.json")["cameras"]}

@@ -3,7 +3,8 @@
 Steps: with `PoseFit.MATCHED` and non-optimized intrinsics, swap the scene's optimized poses and points for
 those refit with the intrinsics held fixed (`sfm.refit`, cached; recorded in the manifest as `pose_refit`),
 split the frames under the condition (`split`), take or compute the benchmark's normalization
-(`normalization`), decide how nerfstudio holds the camera models (`nerfstudio.plan_camera_models`), then
+(`normalization`), bring the sparse points into the training cameras' frame where those are not the optimized
+ones (`points_alignment`), decide how nerfstudio holds the camera models (`nerfstudio.plan_camera_models`), then
 write into a staging folder (`staging`) the images, the format's files (`transforms.json` +
 `sparse_pc.ply`, or `sparse/0/`), `eval_cameras.json` and `manifest.json`, and rename it into place.
 """
@@ -21,7 +22,7 @@ from pydantic import BaseModel
 from pivot_testbed import jsonio
 from pivot_testbed.documents import dump_document
 from pivot_testbed.export.colmap import write_colmap_model
-from pivot_testbed.export.condition import ExportFormat, ExportOptions
+from pivot_testbed.export.condition import ExportCondition, ExportFormat, ExportOptions
 from pivot_testbed.export.eval_cameras import eval_cameras_document
 from pivot_testbed.export.images import Placement, image_size, link_or_copy, write_downscaled
 from pivot_testbed.export.layout import (
@@ -39,6 +40,7 @@ from pivot_testbed.export.layout import (
 from pivot_testbed.export.manifest import SceneReference, manifest_document
 from pivot_testbed.export.nerfstudio import CameraModelPlan, plan_camera_models, transforms_document
 from pivot_testbed.export.normalization import Normalization, compute_normalization
+from pivot_testbed.export.points_alignment import PointsAlignment, points_alignment
 from pivot_testbed.export.split import FrameSplit, SplitPlan, plan_split
 from pivot_testbed.export.undistort import Undistortion, undistort_image, undistortion_for
 from pivot_testbed.fsutil import check_output_folder, check_target, staged_folder
@@ -146,13 +148,23 @@ def _write_images(
 
 
 def _points(
-    scene: Scene, scene_dir: Path, normalization: Normalization, refit: SceneRefit | None
-) -> ExportPoints | None:
+    scene: Scene,
+    scene_dir: Path,
+    plan: SplitPlan,
+    condition: ExportCondition,
+    normalization: Normalization,
+    refit: SceneRefit | None,
+) -> tuple[ExportPoints, PointsAlignment | None] | None:
+    """The scene's (or the refit's) sparse points in the export's world, moved by `points_alignment` if it applies."""
     points_file = scene_file_path(scene, scene_dir, "points")
     if points_file is None:
         return None
     cloud = read_points_ply(points_file) if refit is None else refit.points
-    return ExportPoints(normalization.points_to_export(cloud.positions_m), cloud.colors_rgb)
+    alignment = points_alignment(scene.name, plan, condition)
+    positions_m = cloud.positions_m
+    if alignment is not None:
+        positions_m = alignment.condition_from_optimized.apply_points(positions_m)
+    return ExportPoints(normalization.points_to_export(positions_m), cloud.colors_rgb), alignment
 
 
 def _dump(path: Path, document: dict[str, Any]) -> None:
@@ -196,7 +208,8 @@ def export_scene(
     undistort = camera_models is not None and camera_models.undistort
     images = frame_image_paths(scene, scene_dir, (p.frame for p in plan.exported))
     frames, undistortions = _exported_frames(plan, normalization, undistort, images)
-    points = _points(scene, scene_dir, normalization, refit)
+    placed = _points(scene, scene_dir, plan, options.condition, normalization, refit)
+    points, alignment = (None, None) if placed is None else placed
     with staged_folder(out, overwrite) as staging:
         placements = _write_images(staging, frames, undistortions, images, options.downscales)
         files = {"images": IMAGES, "eval_cameras": EVAL_CAMERAS, "manifest": MANIFEST}
@@ -237,6 +250,7 @@ def export_scene(
             camera_models=camera_models,
             files=files,
             pose_refit=None if refit is None else refit.record(),
+            points_alignment=None if alignment is None else alignment.as_dict(),
         )
         _dump_model(staging / MANIFEST, manifest)
     return ExportResult(

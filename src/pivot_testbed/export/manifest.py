@@ -4,8 +4,9 @@ The full condition, the roles and how they were chosen, the split settings (hold
 per-trajectory counts (train / seen / unseen / dropped / skipped / fallback), one record per frame of the
 training and evaluation trajectories (split, pose sources actually used, fallback, image paths), the
 normalization, the scene's name and the SHA-256 of its scene.json, the package version, and, where they
-apply, the pose refit that gave the optimized poses (`pose_refit`) and the similarity that brought the
-evaluation poses into the training poses' frame (`eval_alignment`).
+apply, the pose refit that gave the optimized poses (`pose_refit`), the similarity that brought the
+evaluation poses into the training poses' frame (`eval_alignment`) and the one that brought the sparse points
+into it (`points_alignment`).
 """
 
 from __future__ import annotations
@@ -133,6 +134,10 @@ class ExportManifest(_Record):
     frames: list[FrameRecord]
     pose_refit: dict[str, Any] | None = None
     eval_alignment: dict[str, Any] | None = None
+    points_alignment: dict[str, Any] | None = None
+    """The similarity that moved the points from the optimized poses' frame onto the training poses'
+    (`export.points_alignment`); None where they were not moved (OO, OM) or there are no points, and in
+    exports written before points were moved."""
     nerfstudio: NerfstudioRecord | None = None
 
     @model_serializer(mode="wrap")
@@ -182,6 +187,7 @@ def manifest_document(
     camera_models: CameraModelPlan | None,
     files: Mapping[str, str],
     pose_refit: Mapping[str, Any] | None = None,
+    points_alignment: Mapping[str, Any] | None = None,
 ) -> ExportManifest:
     """Assemble the manifest; `images` counts how the image files were placed (linked, copied, written)."""
     counts = plan.counts()
@@ -228,6 +234,7 @@ def manifest_document(
         frames=frame_records(plan, {f.id: f for f in frames}),
         pose_refit=None if pose_refit is None else dict(pose_refit),
         eval_alignment=None if plan.eval_alignment is None else plan.eval_alignment.as_dict(),
+        points_alignment=None if points_alignment is None else dict(points_alignment),
         nerfstudio=nerfstudio,
     )
 
