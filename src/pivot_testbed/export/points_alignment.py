@@ -21,7 +21,7 @@ import numpy as np
 from pivot_testbed.export.condition import ExportCondition
 from pivot_testbed.export.split import MIN_ALIGNMENT_FRAMES, FrameSplit, SplitPlan
 from pivot_testbed.geometry.alignment import Similarity
-from pivot_testbed.geometry.camera_alignment import align_centres
+from pivot_testbed.geometry.camera_alignment import align_centres, residual_rms_m
 from pivot_testbed.scene.enums import PoseSource
 
 
@@ -69,5 +69,5 @@ def points_alignment(scene_name: str, plan: SplitPlan, condition: ExportConditio
         )
     source, target = np.asarray(optimized_centres), np.asarray(condition_centres)
     similarity = align_centres(source, target)
-    rmse = float(np.sqrt(np.mean(np.sum((similarity.apply_points(source) - target) ** 2, axis=1))))
+    rmse = residual_rms_m(similarity, source, target)
     return PointsAlignment(similarity, len(optimized_centres), rmse)

@@ -33,7 +33,7 @@ import numpy as np
 
 from pivot_testbed.export.condition import ExportCondition, Roles
 from pivot_testbed.geometry.alignment import Similarity
-from pivot_testbed.geometry.camera_alignment import align_centres
+from pivot_testbed.geometry.camera_alignment import align_centres, residual_rms_m
 from pivot_testbed.scene.conditions import ChosenPose, PoseCondition, select_pose
 from pivot_testbed.scene.enums import AltitudeBand, CameraDirection, MotionType
 from pivot_testbed.scene.model import Frame, Intrinsics, Scene, Trajectory
@@ -348,7 +348,7 @@ def _align_eval_poses(
         )
     source, target = np.asarray(eval_centres), np.asarray(train_centres)
     similarity = align_centres(source, target)
-    rmse = float(np.sqrt(np.mean(np.sum((similarity.apply_points(source) - target) ** 2, axis=1))))
+    rmse = residual_rms_m(similarity, source, target)
     aligned = []
     for planned in frames:
         pose = planned.pose

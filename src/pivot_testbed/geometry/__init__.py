@@ -17,7 +17,7 @@ from pivot_testbed.geometry.camera import (
     undistort_normalized,
     unproject,
 )
-from pivot_testbed.geometry.camera_alignment import align_centres
+from pivot_testbed.geometry.camera_alignment import align_centres, residual_rms_m
 from pivot_testbed.geometry.camera_models import (
     PIXEL_CENTRE_OFFSET,
     CameraIntrinsics,
@@ -101,6 +101,7 @@ __all__ = [
     "pose_errors",
     "project",
     "reexpress_poses",
+    "residual_rms_m",
     "scaled_intrinsics",
     "summarize",
     "umeyama",

@@ -33,3 +33,12 @@ def align_centres(source_m: NDArray[np.floating[Any]], target_m: NDArray[np.floa
     spread_target = float(np.sqrt(np.mean(np.sum((target - target_mean) ** 2, axis=1))))
     scale = spread_target / spread_source
     return Similarity(rotation=rotation, translation=target_mean - scale * rotation @ source_mean, scale=scale)
+
+
+def residual_rms_m(
+    target_from_source: Similarity, source_m: NDArray[np.floating[Any]], target_m: NDArray[np.floating[Any]]
+) -> float:
+    """RMS distance of the mapped (N, 3) `source_m` centres from their `target_m` centres (metres): what a
+    fitted similarity leaves."""
+    residuals = target_from_source.apply_points(np.asarray(source_m, dtype=np.float64)) - np.asarray(target_m)
+    return float(np.sqrt(np.mean(np.sum(residuals**2, axis=1))))
