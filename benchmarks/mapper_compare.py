@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).parent))
-from process_scaling import measure_global, measure_incremental, total
+from process_scaling import VARIANTS, measure_incremental, measure_remap, total
 
 
 def _line(name: str, r: dict[str, Any]) -> str:
@@ -39,7 +39,7 @@ def main() -> None:
 
         write_capture(SynthConfig(get_preset("demo"), seed=0), capture, overwrite=True)
     incremental = measure_incremental(capture, work / "scene-incremental")
-    placed = measure_global(capture, work / "scene-incremental", incremental, work / "global")
+    placed = measure_remap(capture, work / "scene-incremental", incremental, work / "global", VARIANTS["global"])
     print(f"demo capture {capture}: {incremental['frames']} frames")
     print(_line("incremental", incremental))
     print(_line("global", placed))

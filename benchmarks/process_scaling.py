@@ -9,17 +9,22 @@ the truth (medians, no alignment: `pivot info --ground-truth`'s numbers) beside 
 poses placed by the pipeline's estimator from the same measurements), and the matching plan's pairs per
 frame (rows of COLMAP's database: pairs matched, and pairs verified with inliers).
 
-`--mapper global` also maps every size with COLMAP's global mapper (`sfm.mapping.map_global`) on a copy of
-the incremental run's database (the same features and matches: those steps' times are the incremental
-run's), then places its models with the same geo-registration (`process.sfm_stage.place_models`).
+`--mapper NAME` (repeatable) also maps every size with another variant on a copy of the incremental run's
+database (the same features and matches: those steps' times are the incremental run's), then places its
+models with the same geo-registration (`process.sfm_stage.place_models`): `global`, COLMAP's global mapper
+(`sfm.mapping.map_global`); `incremental-colmap-schedule`, the incremental mapper without the large-scene
+schedule (`sfm.mapping.LARGE_SCENE_SCHEDULE`: COLMAP's global bundle adjustment settings at every size), the
+"before" of that schedule.
 
 The table (`scaling.md`) gives each step's fitted growth exponent (the slope of log time against log N over
 all sizes) and the total CPU time's exponent from the second size on (the issue's target: at most 1.3 from
 500 to 2,000 frames); `scaling.png` plots CPU seconds per step and pairs per frame against N, log-log.
 The timings are taken on a machine shared with other jobs: compare sizes and mappers by CPU seconds.
 
-    .venv/bin/python benchmarks/process_scaling.py WORK 250 500 1000 [--mapper global]
-    # results resume: a size and mapper already measured (WORK/results/<N>-<mapper>.json) is not run again
+    .venv/bin/python benchmarks/process_scaling.py WORK 250 500 1000 2000 [--mapper global] \
+        [--mapper incremental-colmap-schedule] [--report]
+    # results resume: a size and variant already measured (WORK/results/<N>-<variant>.json) is not run
+    # again; --report only tabulates what is there
 """
 
 from __future__ import annotations
@@ -38,7 +43,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from pivot_testbed.cli.demo_command import DEMO_FEATURES, DEMO_GLOBAL_BA_RATIO
+from pivot_testbed.demo import DEMO_FEATURES, DEMO_GLOBAL_BA_RATIO
 from pivot_testbed.fsutil import atomic_write_text
 from pivot_testbed.geometry.errors import pose_errors
 from pivot_testbed.process.config import ProcessConfig
@@ -48,7 +53,7 @@ from pivot_testbed.scene.enums import PoseSource
 from pivot_testbed.scene.io import load_scene
 from pivot_testbed.scene.model import Scene
 from pivot_testbed.sfm.georegister import GeoRegistrationOptions
-from pivot_testbed.sfm.mapping import Mapper, MappingOptions, map_global
+from pivot_testbed.sfm.mapping import Mapper, MappingOptions, run_mapper
 from pivot_testbed.sfm.matching import MatchingOptions
 from pivot_testbed.synth.capture import plan_capture
 from pivot_testbed.synth.ground_truth import read_ground_truth
@@ -62,11 +67,23 @@ STEPS = ("sfm.features", "sfm.matching", "sfm.mapping", "sfm.georegistration")
 """The process stage's COLMAP steps (its own timing keys)."""
 
 
-def scaling_config(mapper: Mapper = Mapper.INCREMENTAL) -> ProcessConfig:
-    """The default plan with `pivot demo`'s settings for 640-pixel images."""
+def scaling_config(mapper: Mapper = Mapper.INCREMENTAL, **mapping: Any) -> ProcessConfig:
+    """The default plan with `pivot demo`'s settings for 640-pixel images (`mapping`: other mapper settings)."""
     return ProcessConfig(
-        max_num_features=DEMO_FEATURES, mapping=MappingOptions(global_ba_ratio=DEMO_GLOBAL_BA_RATIO), mapper=mapper
+        max_num_features=DEMO_FEATURES,
+        mapping=MappingOptions(**{"global_ba_ratio": DEMO_GLOBAL_BA_RATIO, **mapping}),
+        mapper=mapper,
     )
+
+
+INCREMENTAL = "incremental"
+"""The variant processed from the capture; the others map a copy of its database."""
+VARIANTS: dict[str, ProcessConfig] = {
+    INCREMENTAL: scaling_config(),
+    "incremental-colmap-schedule": scaling_config(large_scene_images=None),
+    "global": scaling_config(Mapper.GLOBAL),
+}
+"""The mapper settings measured (`--mapper NAME`)."""
 
 
 def pair_counts(database: Path) -> dict[str, int]:
@@ -147,11 +164,12 @@ def measure_incremental(capture: Path, scene_dir: Path) -> dict[str, Any]:
     }
 
 
-def measure_global(capture: Path, incremental_scene: Path, incremental: dict[str, Any], work: Path) -> dict[str, Any]:
-    """Map the incremental run's database with the global mapper and place its models; the other steps' times
-    are the incremental run's."""
+def measure_remap(
+    capture: Path, incremental_scene: Path, incremental: dict[str, Any], work: Path, config: ProcessConfig
+) -> dict[str, Any]:
+    """Map the incremental run's database with `config`'s mapper and settings and place its models; the other
+    steps' times are the incremental run's."""
     scene = load_scene(incremental_scene)
-    config = scaling_config(Mapper.GLOBAL)
     if work.exists():
         shutil.rmtree(work)
     work.mkdir(parents=True)
@@ -160,7 +178,9 @@ def measure_global(capture: Path, incremental_scene: Path, incremental: dict[str
     wall_s = dict(incremental["wall_s"])
     cpu_s = dict(incremental["cpu_s"])
     wall, cpu = time.perf_counter(), time.process_time()
-    mapping = map_global(database, incremental_scene / "images", work / "models", config.seed, config.mapping)
+    options = config.mapping.for_images(incremental["frames"])  # as the process stage does
+    mapping = run_mapper(config.mapper, database, incremental_scene / "images", work / "models", config.seed,
+                         options)  # fmt: skip
     wall_s["sfm.mapping"], cpu_s["sfm.mapping"] = time.perf_counter() - wall, time.process_time() - cpu
     wall, cpu = time.perf_counter(), time.process_time()
     models, _ = place_models(scene, mapping, config)
@@ -281,40 +301,42 @@ def _plot(results: dict[str, list[dict[str, Any]]], planned: list[tuple[int, flo
     plt.close(figure)
 
 
-def _measure_one(capture: Path, work: Path, frames: int, mapper: Mapper) -> None:
-    """In this (child) process: measure one size with one mapper into WORK/results/<frames>-<mapper>.json."""
-    incremental_scene = work / f"scene-{frames}-incremental"
-    if mapper is Mapper.INCREMENTAL:
+def _measure_one(capture: Path, work: Path, frames: int, variant: str) -> None:
+    """In this (child) process: measure one size with one variant into WORK/results/<frames>-<variant>.json."""
+    incremental_scene = work / f"scene-{frames}-{INCREMENTAL}"
+    if variant == INCREMENTAL:
         result = measure_incremental(capture, incremental_scene)
     else:
-        incremental = json.loads((work / "results" / f"{frames}-incremental.json").read_text())
-        result = measure_global(capture, incremental_scene, incremental, work / f"global-{frames}")
+        incremental = json.loads((work / "results" / f"{frames}-{INCREMENTAL}.json").read_text())
+        result = measure_remap(capture, incremental_scene, incremental, work / f"{variant}-{frames}", VARIANTS[variant])
     (work / "results").mkdir(parents=True, exist_ok=True)
-    atomic_write_text(work / "results" / f"{frames}-{mapper.value}.json", json.dumps(result, indent=1))
+    atomic_write_text(work / "results" / f"{frames}-{variant}.json", json.dumps(result, indent=1))
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("work", type=Path)
     parser.add_argument("frames", type=int, nargs="*")
-    parser.add_argument("--mapper", type=Mapper, action="append", default=[Mapper.INCREMENTAL])
+    parser.add_argument("--mapper", choices=sorted(VARIANTS), action="append", default=[INCREMENTAL],
+                        help="a variant measured beside incremental (repeatable)")  # fmt: skip
     parser.add_argument("--plan", type=int, nargs="*", default=[250, 500, 1000, 2000],
                         help="sizes whose planned pairs per frame are counted (nothing rendered)")  # fmt: skip
+    parser.add_argument("--report", action="store_true", help="only tabulate the results already measured")
     parser.add_argument("--one", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
     mappers = list(dict.fromkeys(args.mapper))
     if args.one is not None:
         _measure_one(ensure_capture(args.work, args.one), args.work, args.one, mappers[-1])
         return
-    for frames in sorted(args.frames):
+    for frames in sorted(args.frames) if not args.report else ():
         for mapper in mappers:
-            if not (args.work / "results" / f"{frames}-{mapper.value}.json").is_file():
-                command = [sys.executable, __file__, str(args.work), "--one", str(frames), "--mapper", mapper.value]
+            if not (args.work / "results" / f"{frames}-{mapper}.json").is_file():
+                command = [sys.executable, __file__, str(args.work), "--one", str(frames), "--mapper", mapper]
                 subprocess.run(command, check=True)
     results: dict[str, list[dict[str, Any]]] = {}
     for mapper in mappers:
-        found = [args.work / "results" / f"{n}-{mapper.value}.json" for n in sorted(args.frames)]
-        results[mapper.value] = [json.loads(p.read_text()) for p in found if p.is_file()]
+        found = [args.work / "results" / f"{n}-{mapper}.json" for n in sorted(args.frames)]
+        results[mapper] = [json.loads(p.read_text()) for p in found if p.is_file()]
     planned = [planned_pairs_per_frame(frames) for frames in sorted(args.plan)]
     print(report(results, planned, args.work), flush=True)
 

@@ -209,3 +209,11 @@ def test_an_earlier_output_is_recognised_by_its_marker(tmp_path: Path) -> None:
     (out / "marker.json").write_text("{}")
     check_output_folder(out, [], ("marker.json",), "cmd")
     check_output_folder(tmp_path / "new", [("input", tmp_path / "in")], ("marker.json",), "cmd")
+
+
+@pytest.mark.parametrize("threads", ["0", "-2"])
+def test_process_refuses_a_mapper_thread_count_it_cannot_use(threads: str, raw: Path, tmp_path: Path) -> None:
+    before = snapshot(tmp_path)
+    outcome = pivot("process", raw, tmp_path / "scene", "--mapper-threads", threads)
+    assert_user_error(outcome, f"--mapper-threads must be -1 (every core) or at least 1, got {threads}")
+    assert snapshot(tmp_path) == before

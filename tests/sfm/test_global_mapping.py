@@ -58,3 +58,27 @@ def test_global_mapping_registers_and_places_the_tiny_capture(
     # placed in the world, and better than the measurements it was placed by
     assert np.median(optimized.translation_m) < np.median(measured.translation_m)
     assert np.median(optimized.rotation_deg) < 0.5 * np.median(measured.rotation_deg)
+
+
+@pytest.mark.usefixtures("colmap")
+def test_global_and_incremental_agree_on_real_photos(tmp_path: Path, fixtures_dir: Path) -> None:
+    """The 18 real Brighton Beach photos (no ground truth): both mappers register every photo within 3 m of its
+    GPS position, and place the photos where the other does to a metre and a few degrees (measured: 0.67 m /
+    1.8 deg median; a nadir grid of 18 photos leaves the tilt weakly fixed)."""
+    from tests.process.real_capture import TRAJECTORY, brighton_capture
+
+    raw = brighton_capture(fixtures_dir, tmp_path / "raw")
+    placed: dict[Mapper, dict[str, np.ndarray]] = {}
+    for mapper in Mapper:
+        scene = process_capture(raw, tmp_path / mapper.value, ProcessConfig(max_image_size=640, mapper=mapper)).scene
+        assert scene is not None
+        trajectory = scene.trajectory(TRAJECTORY)
+        assert all(f.registered for f in trajectory.frames), mapper
+        assert trajectory.stats is not None and trajectory.stats.translation_error_m is not None
+        assert trajectory.stats.translation_error_m.median < 3.0, mapper  # optimized against the measured GPS
+        placed[mapper] = {f.id: f.poses[PoseSource.OPTIMIZED].matrix for f in trajectory.frames}
+    ids = sorted(placed[Mapper.INCREMENTAL])
+    between = pose_errors(
+        np.array([placed[Mapper.GLOBAL][i] for i in ids]), np.array([placed[Mapper.INCREMENTAL][i] for i in ids])
+    )
+    assert np.median(between.translation_m) < 1.0 and np.median(between.rotation_deg) < 3.0

@@ -76,6 +76,13 @@ def process(
         float,
         typer.Option(help="Model growth (frames or points) between COLMAP's global bundle adjustments (COLMAP: 1.1)."),
     ] = MappingOptions.global_ba_ratio,
+    mapper_threads: Annotated[
+        int,
+        typer.Option(
+            help="Threads for COLMAP's mapper (-1: every core). One by default: with more, its large bundle "
+            "adjustments are faster but not bit-reproducible (docs/scaling.md).",
+        ),
+    ] = MappingOptions.num_threads,
     refine_intrinsics: Annotated[
         RefineIntrinsics,
         typer.Option(
@@ -161,6 +168,8 @@ def process(
     ] = False,
 ) -> None:
     """Turn a raw capture into a processed scene: frames, measured poses, SfM, statistics, scene.json."""
+    if mapper_threads == 0 or mapper_threads < -1:
+        raise ValueError(f"--mapper-threads must be -1 (every core) or at least 1, got {mapper_threads}")
     config = ProcessConfig(
         yaw_source=yaw,
         min_distance_m=min_distance_m,
@@ -171,7 +180,9 @@ def process(
         max_num_features=max_num_features,
         matching=matching,
         mapper=mapper,
-        mapping=MappingOptions(global_ba_ratio=global_ba_ratio, refine_intrinsics=refine_intrinsics),
+        mapping=MappingOptions(
+            global_ba_ratio=global_ba_ratio, num_threads=mapper_threads, refine_intrinsics=refine_intrinsics
+        ),
         georegistration=GeoRegistrationOptions(gps_correlation_time_s=gps_correlation_time_s, use_attitude=use_attitude)
         if georegister
         else None,

@@ -30,7 +30,14 @@ from pivot_testbed.scene.model import Pose, Scene
 from pivot_testbed.scene.points import PointCloud, write_points_ply
 from pivot_testbed.sfm.database import SfmCamera, SfmImage, build_database
 from pivot_testbed.sfm.georegister import GeoRegistration, GeoRegistrationOptions, georegister
-from pivot_testbed.sfm.mapping import MIN_MODEL_FRAMES, MappingResult, constant_cameras, run_mapper
+from pivot_testbed.sfm.mapping import (
+    LARGE_SCENE_SCHEDULE,
+    MIN_MODEL_FRAMES,
+    MappingOptions,
+    MappingResult,
+    constant_cameras,
+    run_mapper,
+)
 from pivot_testbed.sfm.matching import match
 from pivot_testbed.sfm.results import SfmResult, read_model, transform_model
 
@@ -306,6 +313,8 @@ class Attempt:
     camera_ids: dict[str, int]
     """COLMAP camera id per trajectory."""
     mapping: MappingResult
+    mapping_options: MappingOptions
+    """The mapper's settings for this database (`MappingOptions.for_images`)."""
     models: list[PlacedModel]
     """The kept models, placed, largest first (`place_models`)."""
     dropped: dict[int, str]
@@ -336,18 +345,19 @@ def reconstruct(
         held = constant_cameras(
             config.mapping.refine_intrinsics, {camera_ids[camera.key]: camera.intrinsics for camera in cameras}
         )
+        options = config.mapping.for_images(len(images))
         mapping = run_mapper(
             config.mapper,
             work_dir / "database.db",
             scene_dir / IMAGES_DIR,
             work_dir / "models",
             seed=config.seed,
-            options=config.mapping,
+            options=options,
             constant_camera_ids=held,
         )
     with timings.step(prefix + "georegistration"):
         models, dropped = place_models(scene, mapping, config)
-    return Attempt(camera_ids, mapping, models, dropped)
+    return Attempt(camera_ids, mapping, options, models, dropped)
 
 
 def weak_trajectories(scene: Scene, registered: set[str], min_share: float) -> list[str]:
@@ -466,6 +476,10 @@ def run_sfm_stage(
             if m.attitude_check is not None and "warning" in m.attitude_check
         ],
     }
+    if attempt.mapping_options != config.mapping:
+        out.provenance["sfm"]["large_scene_schedule"] = {
+            name: getattr(attempt.mapping_options, name) for name in LARGE_SCENE_SCHEDULE
+        }
     if retry is not None:
         out.provenance["sfm"]["retry"] = retry
     return Scene.model_validate(out.model_dump()), timings

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import shutil
 from collections.abc import Collection
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from enum import StrEnum
 from pathlib import Path
 from types import ModuleType
@@ -85,6 +85,21 @@ def _set_refined_intrinsics(options: Any, refine: RefineIntrinsics) -> None:
     options.refine_extra_params = refine in (RefineIntrinsics.AUTO, RefineIntrinsics.ALL)
 
 
+LARGE_SCENE_IMAGES = 500
+"""Above this many images the incremental mapper's global bundle adjustments are its bottleneck: on the
+scaling captures (docs/scaling.md) they took 78% of the mapping time at 992 frames, mapping grew as about
+N^1.9, and the reduced camera system they factorize grows dense (every trajectory sees the same place)."""
+
+LARGE_SCENE_SCHEDULE: dict[str, float] = {"global_ba_ratio": 3.0, "global_ba_function_tolerance": 1e-6}
+"""The global bundle adjustment schedule above `LARGE_SCENE_IMAGES` images, each setting applied where it is
+lighter than the scene's own: a global bundle adjustment after 3x growth (COLMAP's 1.1, the demo's 1.7; the
+position priors hold the model in place between them, and COLMAP still runs one every 500 images and at the
+end), each stopped once an iteration gains less than 1e-6 of the cost (Ceres' own default; COLMAP's 0 runs
+every iteration up to the cap). Chosen by before/after runs on the same 519-frame database (docs/scaling.md):
+each alone took 0.77-0.79x the mapping time, with the same registration and accuracy (0.280 m / 0.270 deg,
+0.281 m with the ratio); fewer refinement rounds or a 20-iteration cap gained no more."""
+
+
 @dataclass(frozen=True)
 class MappingOptions:
     """The incremental mapper's settings that decide its speed (COLMAP names in brackets).
@@ -100,6 +115,15 @@ class MappingOptions:
     [`ba_global_frames_ratio`, `ba_global_points_ratio`; COLMAP's default 1.1]."""
     global_ba_max_refinements: int = 5
     """Bundle adjust / re-triangulate rounds per global refinement [`ba_global_max_refinements`]."""
+    global_ba_max_iterations: int = 50
+    """Most solver iterations of one global bundle adjustment [`ba_global_max_num_iterations`; COLMAP's 50]."""
+    global_ba_function_tolerance: float = 0.0
+    """A global bundle adjustment stops once an iteration lowers the cost by less than this fraction of it
+    [`ba_global_function_tolerance`; COLMAP's 0: only the iteration cap and the gradient and step tolerances
+    stop it]."""
+    large_scene_images: int | None = LARGE_SCENE_IMAGES
+    """Databases of more images than this map with the lighter global bundle adjustment schedule of
+    `LARGE_SCENE_SCHEDULE` (`for_images`); None: never."""
     ignore_redundant_points: bool = True
     """Solve global bundle adjustments on a reduced, still covering set of points, then the rest with
     the cameras fixed [`mapper.ba_global_ignore_redundant_points3D`; COLMAP's default False]."""
@@ -124,6 +148,17 @@ class MappingOptions:
             raise ValueError(
                 f"MappingOptions.global_ba_max_refinements must be >= 1, got {self.global_ba_max_refinements!r}"
             )
+        if self.global_ba_max_iterations < 1:
+            raise ValueError(
+                f"MappingOptions.global_ba_max_iterations must be >= 1, got {self.global_ba_max_iterations!r}"
+            )
+        if not 0.0 <= self.global_ba_function_tolerance < 1.0:
+            raise ValueError(
+                "MappingOptions.global_ba_function_tolerance must be in [0, 1), got "
+                f"{self.global_ba_function_tolerance!r}"
+            )
+        if self.large_scene_images is not None and self.large_scene_images < 1:
+            raise ValueError(f"MappingOptions.large_scene_images must be >= 1 or None, got {self.large_scene_images!r}")
         if self.local_ba_images < 2:
             raise ValueError(f"MappingOptions.local_ba_images must be >= 2, got {self.local_ba_images!r}")
         if self.num_threads == 0 or self.num_threads < -1:
@@ -132,8 +167,25 @@ class MappingOptions:
     refine_intrinsics: RefineIntrinsics = RefineIntrinsics.AUTO
     """Which intrinsics the bundle adjustments refine (`RefineIntrinsics`)."""
 
+    def for_images(self, images: int) -> MappingOptions:
+        """These settings for a database of `images` images: above `large_scene_images`, the global bundle
+        adjustments follow `LARGE_SCENE_SCHEDULE` wherever it is lighter than these settings."""
+        if self.large_scene_images is None or images <= self.large_scene_images:
+            return self
+        schedule = LARGE_SCENE_SCHEDULE
+        return replace(
+            self,
+            global_ba_ratio=max(self.global_ba_ratio, schedule["global_ba_ratio"]),
+            global_ba_function_tolerance=max(
+                self.global_ba_function_tolerance, schedule["global_ba_function_tolerance"]
+            ),
+        )
+
     def as_dict(self) -> dict[str, Any]:
         out = asdict(self)
+        for name in _SETTINGS_ADDED_LATER:  # at their defaults, as before they existed: old scenes resume
+            if out[name] == _DEFAULTS[name]:
+                del out[name]
         if self.refine_intrinsics is RefineIntrinsics.AUTO:  # as before the setting existed: old scenes resume
             del out["refine_intrinsics"]
         else:
@@ -153,6 +205,8 @@ class MappingOptions:
         options.ba_global_frames_ratio = self.global_ba_ratio
         options.ba_global_points_ratio = self.global_ba_ratio
         options.ba_global_max_refinements = self.global_ba_max_refinements
+        options.ba_global_max_num_iterations = self.global_ba_max_iterations
+        options.ba_global_function_tolerance = self.global_ba_function_tolerance
         options.mapper.ba_global_ignore_redundant_points3D = self.ignore_redundant_points
         options.mapper.ba_local_num_images = self.local_ba_images
         options.multiple_models = self.multiple_models
@@ -169,6 +223,11 @@ class MappingOptions:
             options.mapper.abs_pose_refine_focal_length = False
         options.constant_cameras = set(constant_camera_ids)
         return options
+
+
+_SETTINGS_ADDED_LATER = ("global_ba_max_iterations", "global_ba_function_tolerance", "large_scene_images")
+"""`MappingOptions` fields left out of its dict (and so of the processing fingerprint) at their defaults."""
+_DEFAULTS = {name: MappingOptions.__dataclass_fields__[name].default for name in _SETTINGS_ADDED_LATER}
 
 
 @dataclass(frozen=True)
