@@ -12,9 +12,11 @@ frame (rows of COLMAP's database: pairs matched, and pairs verified with inliers
 `--mapper NAME` (repeatable) also maps every size with another variant on a copy of the incremental run's
 database (the same features and matches: those steps' times are the incremental run's), then places its
 models with the same geo-registration (`process.sfm_stage.place_models`): `global`, COLMAP's global mapper
-(`sfm.mapping.map_global`); `incremental-colmap-schedule`, the incremental mapper without the large-scene
-schedule (`sfm.mapping.LARGE_SCENE_SCHEDULE`: COLMAP's global bundle adjustment settings at every size), the
-"before" of that schedule.
+(`sfm.mapping.map_global`); `hierarchical`, COLMAP's hierarchical mapper (`sfm.mapping.map_hierarchical`:
+clusters of at most 500 images, each mapped incrementally with the priors, merged);
+`incremental-colmap-schedule`, the incremental mapper without the large-scene schedule
+(`sfm.mapping.LARGE_SCENE_SCHEDULE`: COLMAP's global bundle adjustment settings at every size), the "before"
+of that schedule.
 
 The table (`scaling.md`) gives each step's fitted growth exponent (the slope of log time against log N over
 all sizes) and the total CPU time's exponent from the second size on (the issue's target: at most 1.3 from
@@ -82,6 +84,7 @@ VARIANTS: dict[str, ProcessConfig] = {
     INCREMENTAL: scaling_config(),
     "incremental-colmap-schedule": scaling_config(large_scene_images=None),
     "global": scaling_config(Mapper.GLOBAL),
+    "hierarchical": scaling_config(Mapper.HIERARCHICAL),
 }
 """The mapper settings measured (`--mapper NAME`)."""
 
@@ -272,7 +275,7 @@ def _plot(results: dict[str, list[dict[str, Any]]], planned: list[tuple[int, flo
     import matplotlib.pyplot as plt
 
     figure, (times, pairs) = plt.subplots(1, 2, figsize=(11, 4.2))
-    styles = {"incremental": "-", "global": "--"}
+    styles = {"incremental": "-", "global": "--", "hierarchical": "-."}
     for mapper, runs in results.items():
         frames = [r["frames"] for r in runs]
         for index, step in enumerate((*STEPS, "total")):

@@ -69,7 +69,7 @@ def test_global_and_incremental_agree_on_real_photos(tmp_path: Path, fixtures_di
 
     raw = brighton_capture(fixtures_dir, tmp_path / "raw")
     placed: dict[Mapper, dict[str, np.ndarray]] = {}
-    for mapper in Mapper:
+    for mapper in (Mapper.INCREMENTAL, Mapper.GLOBAL):
         scene = process_capture(raw, tmp_path / mapper.value, ProcessConfig(max_image_size=640, mapper=mapper)).scene
         assert scene is not None
         trajectory = scene.trajectory(TRAJECTORY)

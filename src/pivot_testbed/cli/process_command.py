@@ -67,9 +67,10 @@ def process(
     mapper: Annotated[
         Mapper,
         typer.Option(
-            help="COLMAP mapper: incremental (pose-prior mapper), or global (GLOMAP's approach, pycolmap 4; then "
-            "placed on the measured positions and refined by a prior-aware bundle adjustment). Either is followed "
-            "by the same geo-registration."
+            help="COLMAP mapper: incremental (pose-prior mapper), global (GLOMAP's approach, pycolmap 4; then "
+            "placed on the measured positions and refined by a prior-aware bundle adjustment), or hierarchical "
+            "(clusters of at most 500 images, each mapped incrementally with the priors, then merged: for scenes "
+            "of thousands of frames). Each is followed by the same geo-registration."
         ),
     ] = Mapper.INCREMENTAL,
     global_ba_ratio: Annotated[

@@ -33,6 +33,11 @@ class Mapper(StrEnum):
     """COLMAP's global mapper (the GLOMAP approach, `pycolmap.global_mapping`): rotation averaging, then all
     positions and points at once, then bundle adjustment; it takes no priors, so each model is then moved onto
     the priors and refined by one bundle adjustment with them (`map_global`)."""
+    HIERARCHICAL = "hierarchical"
+    """COLMAP's hierarchical mapper (`pycolmap.hierarchical_mapping`): the view graph cut into overlapping
+    clusters of at most `MappingOptions.cluster_images` images, each mapped by the incremental pose-prior
+    mapper with these settings, then merged by their common images (`map_hierarchical`): mapping time grows
+    with the number of clusters, not as about N^2."""
 
 
 class RefineIntrinsics(StrEnum):
@@ -87,17 +92,19 @@ def _set_refined_intrinsics(options: Any, refine: RefineIntrinsics) -> None:
 
 LARGE_SCENE_IMAGES = 500
 """Above this many images the incremental mapper's global bundle adjustments are its bottleneck: on the
-scaling captures (docs/scaling.md) they took 78% of the mapping time at 992 frames, mapping grew as about
-N^1.9, and the reduced camera system they factorize grows dense (every trajectory sees the same place)."""
+scaling captures (docs/scaling.md) they took 78% of the profiled mapping time at 992 frames, mapping grew as
+about N^1.9, and the reduced camera system they factorize grows dense (every trajectory sees the same
+place). At or below it (the demo, the tests) the mapper runs exactly as before the schedule existed."""
 
 LARGE_SCENE_SCHEDULE: dict[str, float] = {"global_ba_ratio": 3.0, "global_ba_function_tolerance": 1e-6}
 """The global bundle adjustment schedule above `LARGE_SCENE_IMAGES` images, each setting applied where it is
 lighter than the scene's own: a global bundle adjustment after 3x growth (COLMAP's 1.1, the demo's 1.7; the
 position priors hold the model in place between them, and COLMAP still runs one every 500 images and at the
 end), each stopped once an iteration gains less than 1e-6 of the cost (Ceres' own default; COLMAP's 0 runs
-every iteration up to the cap). Chosen by before/after runs on the same 519-frame database (docs/scaling.md):
-each alone took 0.77-0.79x the mapping time, with the same registration and accuracy (0.280 m / 0.270 deg,
-0.281 m with the ratio); fewer refinement rounds or a 20-iteration cap gained no more."""
+every iteration up to the cap). Chosen by runs on copies of one 519-frame database (docs/scaling.md), with
+the same registration and accuracy; the mapping time after / before: 0.94x at 519 frames, 0.77x at 992 (one
+pair of runs each, within this machine's 20% run-to-run noise: a modest gain, since COLMAP's whole-model
+adjustments every 500 images and at the end remain)."""
 
 
 @dataclass(frozen=True)
@@ -121,6 +128,9 @@ class MappingOptions:
     """A global bundle adjustment stops once an iteration lowers the cost by less than this fraction of it
     [`ba_global_function_tolerance`; COLMAP's 0: only the iteration cap and the gradient and step tolerances
     stop it]."""
+    cluster_images: int = 500
+    """`--mapper hierarchical`: most images in one cluster [`clustering_options.leaf_max_num_images`, COLMAP's
+    500]; neighbouring clusters share COLMAP's 50 images."""
     large_scene_images: int | None = LARGE_SCENE_IMAGES
     """Databases of more images than this map with the lighter global bundle adjustment schedule of
     `LARGE_SCENE_SCHEDULE` (`for_images`); None: never."""
@@ -159,6 +169,10 @@ class MappingOptions:
             )
         if self.large_scene_images is not None and self.large_scene_images < 1:
             raise ValueError(f"MappingOptions.large_scene_images must be >= 1 or None, got {self.large_scene_images!r}")
+        if self.cluster_images < MIN_MODEL_FRAMES:
+            raise ValueError(
+                f"MappingOptions.cluster_images must be >= {MIN_MODEL_FRAMES}, got {self.cluster_images!r}"
+            )
         if self.local_ba_images < 2:
             raise ValueError(f"MappingOptions.local_ba_images must be >= 2, got {self.local_ba_images!r}")
         if self.num_threads == 0 or self.num_threads < -1:
@@ -225,7 +239,12 @@ class MappingOptions:
         return options
 
 
-_SETTINGS_ADDED_LATER = ("global_ba_max_iterations", "global_ba_function_tolerance", "large_scene_images")
+_SETTINGS_ADDED_LATER = (
+    "global_ba_max_iterations",
+    "global_ba_function_tolerance",
+    "cluster_images",
+    "large_scene_images",
+)
 """`MappingOptions` fields left out of its dict (and so of the processing fingerprint) at their defaults."""
 _DEFAULTS = {name: MappingOptions.__dataclass_fields__[name].default for name in _SETTINGS_ADDED_LATER}
 
@@ -432,6 +451,45 @@ def map_global(
     return MappingResult(models_dir, best, registered)
 
 
+def map_hierarchical(
+    database_path: Path,
+    image_root: Path,
+    models_dir: Path,
+    seed: int = 0,
+    options: MappingOptions | None = None,
+    constant_camera_ids: Collection[int] = (),
+) -> MappingResult:
+    """Run COLMAP's hierarchical mapper into `models_dir`: clusters of at most `options.cluster_images` images,
+    each mapped by the incremental pose-prior mapper with `options` (`pipeline_options`), then merged; with
+    `options.num_threads` threads, and as many clusters mapped at once."""
+    options = options or MappingOptions()
+    quiet_colmap()
+    if models_dir.exists():
+        shutil.rmtree(models_dir)
+    models_dir.mkdir(parents=True)
+    pipeline = pycolmap.HierarchicalPipelineOptions()
+    pipeline.incremental_options = options.pipeline_options(True, seed, constant_camera_ids)
+    pipeline.clustering_options.leaf_max_num_images = options.cluster_images
+    pipeline.num_workers = options.num_threads
+    pipeline.num_threads = options.num_threads
+    models = pycolmap.hierarchical_mapping(str(database_path), str(image_root), str(models_dir), options=pipeline)
+    models = {index: model for index, model in models.items() if model.num_reg_images() >= MIN_MODEL_FRAMES}
+    if not models:
+        raise ValueError(
+            f"COLMAP's hierarchical mapper registered no model of {MIN_MODEL_FRAMES} images ({database_path}): "
+            "too few features or matches; check the images, or try --mapper incremental"
+        )
+    shutil.rmtree(models_dir)
+    models_dir.mkdir()
+    for index, model in models.items():
+        out = models_dir / str(index)
+        out.mkdir()
+        model.write(str(out))
+    registered = {index: model.num_reg_images() for index, model in models.items()}
+    best = max(registered, key=lambda index: (registered[index], -index))
+    return MappingResult(models_dir, best, registered)
+
+
 def run_mapper(
     mapper: Mapper,
     database_path: Path,
@@ -441,9 +499,11 @@ def run_mapper(
     options: MappingOptions | None = None,
     constant_camera_ids: Collection[int] = (),
 ) -> MappingResult:
-    """`map_incremental` (with priors) or `map_global`."""
+    """`map_incremental` (with priors), `map_global` or `map_hierarchical`."""
     if mapper is Mapper.GLOBAL:
         return map_global(database_path, image_root, models_dir, seed, options, constant_camera_ids)
+    if mapper is Mapper.HIERARCHICAL:
+        return map_hierarchical(database_path, image_root, models_dir, seed, options, constant_camera_ids)
     return map_incremental(
         database_path, image_root, models_dir, seed=seed, options=options, constant_camera_ids=constant_camera_ids
     )
