@@ -16,7 +16,8 @@ from pivot_testbed.process.pipeline import Stage, process_capture
 from pivot_testbed.scene.enums import PoseSource
 from pivot_testbed.sfm.mapping import GlobalMapperUnavailableError, Mapper, global_mapping_api
 from pivot_testbed.synth.ground_truth import GroundTruth
-from pivot_testbed.synth.truth_in_scene import true_poses_in_scene
+
+from .placement import assert_placed_better_than_measured
 
 
 def test_a_pycolmap_without_the_global_mapper_is_an_error_naming_its_version() -> None:
@@ -50,14 +51,7 @@ def test_global_mapping_registers_and_places_the_tiny_capture(
     assert scene.provenance["process"]["mapper"] == "global"
     assert scene.provenance["sfm"]["mapper"] == "global"
     assert scene.stats.registered >= 0.95 * scene.stats.frames
-    truth = true_poses_in_scene(scene, tiny_truth)
-    frames = [f for f in scene.frames() if f.registered]
-    true = np.array([truth[f.id] for f in frames])
-    optimized = pose_errors(np.array([f.poses[PoseSource.OPTIMIZED].matrix for f in frames]), true)
-    measured = pose_errors(np.array([f.poses[PoseSource.MEASURED].matrix for f in frames]), true)
-    # placed in the world, and better than the measurements it was placed by
-    assert np.median(optimized.translation_m) < np.median(measured.translation_m)
-    assert np.median(optimized.rotation_deg) < 0.5 * np.median(measured.rotation_deg)
+    assert_placed_better_than_measured(scene, tiny_truth)
 
 
 @pytest.mark.usefixtures("colmap")

@@ -7,15 +7,12 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from pivot_testbed.geometry.errors import pose_errors
 from pivot_testbed.process.config import ProcessConfig
 from pivot_testbed.process.pipeline import Stage, process_capture
-from pivot_testbed.scene.enums import PoseSource
 from pivot_testbed.sfm.mapping import Mapper, MappingOptions
 from pivot_testbed.synth.ground_truth import GroundTruth
-from pivot_testbed.synth.truth_in_scene import true_poses_in_scene
+
+from .placement import assert_placed_better_than_measured
 
 
 def test_the_cluster_size_is_in_the_fingerprint_only_when_not_the_default() -> None:
@@ -35,11 +32,4 @@ def test_hierarchical_mapping_merges_clusters_of_the_tiny_capture(
     assert scene.provenance["process"]["mapper"] == "hierarchical"
     assert scene.provenance["sfm"]["mapper"] == "hierarchical"
     assert scene.stats.registered >= 0.9 * scene.stats.frames
-    truth = true_poses_in_scene(scene, tiny_truth)
-    frames = [f for f in scene.frames() if f.registered]
-    true = np.array([truth[f.id] for f in frames])
-    optimized = pose_errors(np.array([f.poses[PoseSource.OPTIMIZED].matrix for f in frames]), true)
-    measured = pose_errors(np.array([f.poses[PoseSource.MEASURED].matrix for f in frames]), true)
-    # the merged clusters are placed in the world, and better than the measurements they were placed by
-    assert np.median(optimized.translation_m) < np.median(measured.translation_m)
-    assert np.median(optimized.rotation_deg) < 0.5 * np.median(measured.rotation_deg)
+    assert_placed_better_than_measured(scene, tiny_truth)

@@ -269,6 +269,24 @@ class MappingResult:
         return sorted(self.registered_per_model, key=lambda index: (-self.registered_per_model[index], index))
 
 
+def _empty_folder(folder: Path) -> None:
+    if folder.exists():
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True)
+
+
+def _mapping_result(models_dir: Path, models: dict[int, pycolmap.Reconstruction], write: bool) -> MappingResult:
+    """The result of `models` in `models_dir`, each written to `models_dir/<index>` first when `write` (for a
+    mapper whose own output is not what is kept)."""
+    for index, model in models.items() if write else ():
+        out = models_dir / str(index)
+        out.mkdir(exist_ok=True)
+        model.write(str(out))
+    registered = {index: model.num_reg_images() for index, model in models.items()}
+    best = max(registered, key=lambda index: (registered[index], -index))
+    return MappingResult(models_dir, best, registered)
+
+
 def map_incremental(
     database_path: Path,
     image_root: Path,
@@ -281,9 +299,7 @@ def map_incremental(
     """Run COLMAP's incremental mapper (with priors: the pose-prior mapper) into `models_dir`; the cameras of
     `constant_camera_ids` keep their intrinsics."""
     quiet_colmap()
-    if models_dir.exists():
-        shutil.rmtree(models_dir)
-    models_dir.mkdir(parents=True)
+    _empty_folder(models_dir)
     pipeline = (options or MappingOptions()).pipeline_options(use_priors, seed, constant_camera_ids)
     models = pycolmap.incremental_mapping(str(database_path), str(image_root), str(models_dir), options=pipeline)
     if not models:
@@ -291,9 +307,7 @@ def map_incremental(
             f"COLMAP registered no images ({database_path}): too few features or matches; "
             "check the images, or try --matching exhaustive"
         )
-    registered = {index: model.num_reg_images() for index, model in models.items()}
-    best = max(registered, key=lambda index: (registered[index], -index))
-    return MappingResult(models_dir, best, registered)
+    return _mapping_result(models_dir, models, write=False)
 
 
 class GlobalMappingApi(Protocol):
@@ -427,9 +441,7 @@ def map_global(
     api = global_mapping_api(pycolmap)
     options = options or MappingOptions()
     quiet_colmap()
-    if models_dir.exists():
-        shutil.rmtree(models_dir)
-    models_dir.mkdir(parents=True)
+    _empty_folder(models_dir)
     pipeline = global_pipeline_options(options, seed, constant_camera_ids)
     models = api(str(database_path), str(image_root), str(models_dir), options=pipeline)
     models = {index: model for index, model in models.items() if model.num_reg_images() > 0}
@@ -439,16 +451,11 @@ def map_global(
             "check the images, or try --mapper incremental"
         )
     positions, priors = _prior_positions(database_path)
-    for index, model in models.items():
+    for model in models.values():
         refine_with_priors(model, priors, positions, options, constant_camera_ids)
         if options.extract_colors:
             model.extract_colors_for_all_images(str(image_root))
-        out = models_dir / str(index)
-        out.mkdir(exist_ok=True)
-        model.write(str(out))
-    registered = {index: model.num_reg_images() for index, model in models.items()}
-    best = max(registered, key=lambda index: (registered[index], -index))
-    return MappingResult(models_dir, best, registered)
+    return _mapping_result(models_dir, models, write=True)
 
 
 def map_hierarchical(
@@ -464,9 +471,7 @@ def map_hierarchical(
     `options.num_threads` threads, and as many clusters mapped at once."""
     options = options or MappingOptions()
     quiet_colmap()
-    if models_dir.exists():
-        shutil.rmtree(models_dir)
-    models_dir.mkdir(parents=True)
+    _empty_folder(models_dir)
     pipeline = pycolmap.HierarchicalPipelineOptions()
     pipeline.incremental_options = options.pipeline_options(True, seed, constant_camera_ids)
     pipeline.clustering_options.leaf_max_num_images = options.cluster_images
@@ -479,15 +484,8 @@ def map_hierarchical(
             f"COLMAP's hierarchical mapper registered no model of {MIN_MODEL_FRAMES} images ({database_path}): "
             "too few features or matches; check the images, or try --mapper incremental"
         )
-    shutil.rmtree(models_dir)
-    models_dir.mkdir()
-    for index, model in models.items():
-        out = models_dir / str(index)
-        out.mkdir()
-        model.write(str(out))
-    registered = {index: model.num_reg_images() for index, model in models.items()}
-    best = max(registered, key=lambda index: (registered[index], -index))
-    return MappingResult(models_dir, best, registered)
+    _empty_folder(models_dir)  # COLMAP's own output holds the clusters too: only the merged models are kept
+    return _mapping_result(models_dir, models, write=True)
 
 
 def run_mapper(
