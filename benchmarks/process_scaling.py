@@ -276,9 +276,11 @@ def _plot(results: dict[str, list[dict[str, Any]]], planned: list[tuple[int, flo
 
     figure, (times, pairs) = plt.subplots(1, 2, figsize=(11, 4.2))
     styles = {"incremental": "-", "global": "--", "hierarchical": "-."}
-    for mapper, runs in results.items():
+    for rank, (mapper, runs) in enumerate(results.items()):
         frames = [r["frames"] for r in runs]
         for index, step in enumerate((*STEPS, "total")):
+            if rank and step not in ("sfm.mapping", "total"):  # the variants share the first's other steps
+                continue
             seconds = [total(r["cpu_s"]) if step == "total" else r["cpu_s"][step] for r in runs]
             times.plot(frames, seconds, styles.get(mapper, ":"), marker="o", color=f"C{index}",
                        label=f"{step.removeprefix('sfm.')} ({mapper})")  # fmt: skip
@@ -287,7 +289,7 @@ def _plot(results: dict[str, list[dict[str, Any]]], planned: list[tuple[int, flo
     times.plot(sizes, first[0]["cpu_s"]["sfm.mapping"] * (sizes / sizes[0]) ** 2, ":", color="grey",
                label="N^2 (from the first mapping)")  # fmt: skip
     times.set(xscale="log", yscale="log", xlabel="frames N", ylabel="CPU seconds", title="CPU time per step")
-    times.legend(fontsize=7)
+    times.legend(fontsize=6, loc="center right")
     for key, label in (("pairs_matched", "matched"), ("pairs_verified", "verified")):
         pairs.plot(sizes, [r[key] / r["frames"] for r in first], "o", label=f"pairs {label} per frame (COLMAP)")
     planned_sizes = np.array([frames for frames, _ in planned] or sizes)
