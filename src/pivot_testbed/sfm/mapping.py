@@ -484,7 +484,7 @@ def map_hierarchical(
             f"COLMAP's hierarchical mapper registered no model of {MIN_MODEL_FRAMES} images ({database_path}): "
             "too few features or matches; check the images, or try --mapper incremental"
         )
-    _empty_folder(models_dir)  # COLMAP's own output holds the clusters too: only the merged models are kept
+    _empty_folder(models_dir)  # whatever COLMAP wrote there: only the merged models below are kept
     return _mapping_result(models_dir, models, write=True)
 
 
