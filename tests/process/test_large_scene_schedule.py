@@ -10,7 +10,7 @@ from typing import Any
 from pivot_testbed.process.config import ProcessConfig
 from pivot_testbed.process.pipeline import Stage, process_capture
 from pivot_testbed.scene.io import load_scene
-from pivot_testbed.sfm.mapping import LARGE_SCENE_SCHEDULE, MappingOptions
+from pivot_testbed.sfm.mapping import LARGE_SCENE_SCHEDULE, Mapper, MappingOptions
 
 
 def test_a_scene_at_most_the_threshold_maps_as_before(tiny_scene: Path) -> None:
@@ -34,3 +34,11 @@ def test_a_scene_above_the_threshold_maps_with_the_schedule_and_says_so(
         "global_ba_function_tolerance": LARGE_SCENE_SCHEDULE["global_ba_function_tolerance"],
     }
     assert scene.stats.registered >= 0.95 * scene.stats.frames
+
+
+def test_the_global_mapper_takes_no_schedule(colmap: Any, tiny_dir: Path, tiny_scene: Path, tmp_path: Path) -> None:
+    scene_dir = Path(shutil.copytree(tiny_scene, tmp_path / "tiny"))
+    config = ProcessConfig(mapper=Mapper.GLOBAL, mapping=MappingOptions(large_scene_images=20))
+    scene = process_capture(tiny_dir, scene_dir, config).scene
+    assert scene is not None
+    assert "large_scene_schedule" not in scene.provenance["sfm"]  # it has no incremental schedule to lighten

@@ -33,6 +33,7 @@ from pivot_testbed.sfm.georegister import GeoRegistration, GeoRegistrationOption
 from pivot_testbed.sfm.mapping import (
     LARGE_SCENE_SCHEDULE,
     MIN_MODEL_FRAMES,
+    Mapper,
     MappingOptions,
     MappingResult,
     constant_cameras,
@@ -345,7 +346,8 @@ def reconstruct(
         held = constant_cameras(
             config.mapping.refine_intrinsics, {camera_ids[camera.key]: camera.intrinsics for camera in cameras}
         )
-        options = config.mapping.for_images(len(images))
+        # the global mapper has no incremental schedule (hierarchical maps its clusters with one)
+        options = config.mapping if config.mapper is Mapper.GLOBAL else config.mapping.for_images(len(images))
         mapping = run_mapper(
             config.mapper,
             work_dir / "database.db",
