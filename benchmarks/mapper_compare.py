@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).parent))
-from process_scaling import VARIANTS, measure_incremental, measure_remap, total
+from process_scaling import INCREMENTAL, VARIANTS, measure_processed, measure_remap, total
 
 
 def _line(name: str, r: dict[str, Any]) -> str:
@@ -38,8 +38,8 @@ def main() -> None:
         from pivot_testbed.synth.presets import SynthConfig, get_preset
 
         write_capture(SynthConfig(get_preset("demo"), seed=0), capture, overwrite=True)
-    incremental = measure_incremental(capture, work / "scene-incremental")
-    placed = measure_remap(capture, work / "scene-incremental", incremental, work / "global", VARIANTS["global"])
+    incremental = measure_processed(capture, work / "scene-incremental", VARIANTS[INCREMENTAL].config)
+    placed = measure_remap(capture, work / "scene-incremental", incremental, work / "global", VARIANTS["global"].config)
     print(f"demo capture {capture}: {incremental['frames']} frames")
     print(_line("incremental", incremental))
     print(_line("global", placed))

@@ -39,6 +39,7 @@ import sqlite3
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -78,13 +79,26 @@ def scaling_config(mapper: Mapper = Mapper.INCREMENTAL, **mapping: Any) -> Proce
     )
 
 
+@dataclass(frozen=True)
+class Variant:
+    config: ProcessConfig
+    end_to_end: bool = False
+    """Processed from the capture in a scene of its own (every step timed); otherwise its mapper maps a copy of
+    the incremental run's database."""
+
+
 INCREMENTAL = "incremental"
-"""The variant processed from the capture; the others map a copy of its database."""
-VARIANTS: dict[str, ProcessConfig] = {
-    INCREMENTAL: scaling_config(),
-    "incremental-colmap-schedule": scaling_config(large_scene_images=None),
-    "global": scaling_config(Mapper.GLOBAL),
-    "hierarchical": scaling_config(Mapper.HIERARCHICAL),
+"""The reference variant, processed from the capture; the others (but the end-to-end ones) map a copy of its
+database."""
+HIERARCHICAL_TWO_WORKERS = "hierarchical-2-workers"
+"""The hierarchical mapper with two clusters mapped at once (a thread each: `pivot process --mapper
+hierarchical --mapper-threads 2`), processed end to end: the wall time of a 2-core machine."""
+VARIANTS: dict[str, Variant] = {
+    INCREMENTAL: Variant(scaling_config(), end_to_end=True),
+    "incremental-colmap-schedule": Variant(scaling_config(large_scene_images=None)),
+    "global": Variant(scaling_config(Mapper.GLOBAL)),
+    "hierarchical": Variant(scaling_config(Mapper.HIERARCHICAL)),
+    HIERARCHICAL_TWO_WORKERS: Variant(scaling_config(Mapper.HIERARCHICAL, num_threads=2), end_to_end=True),
 }
 """The mapper settings measured (`--mapper NAME`)."""
 
@@ -148,11 +162,11 @@ def _peak_memory_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: kilobytes
 
 
-def measure_incremental(capture: Path, scene_dir: Path) -> dict[str, Any]:
-    """Process `capture` into `scene_dir` from scratch and measure it."""
+def measure_processed(capture: Path, scene_dir: Path, config: ProcessConfig) -> dict[str, Any]:
+    """Process `capture` into `scene_dir` from scratch with `config` and measure it."""
     if scene_dir.exists():
         shutil.rmtree(scene_dir)
-    report = process_capture(capture, scene_dir, scaling_config())
+    report = process_capture(capture, scene_dir, config)
     scene = report.scene
     assert scene is not None and scene.stats is not None
     optimized = {f.id: f.poses[PoseSource.OPTIMIZED].matrix for f in scene.frames() if f.registered}
@@ -308,12 +322,13 @@ def _plot(results: dict[str, list[dict[str, Any]]], planned: list[tuple[int, flo
 
 def _measure_one(capture: Path, work: Path, frames: int, variant: str) -> None:
     """In this (child) process: measure one size with one variant into WORK/results/<frames>-<variant>.json."""
-    incremental_scene = work / f"scene-{frames}-{INCREMENTAL}"
-    if variant == INCREMENTAL:
-        result = measure_incremental(capture, incremental_scene)
+    config = VARIANTS[variant].config
+    if VARIANTS[variant].end_to_end:
+        result = measure_processed(capture, work / f"scene-{frames}-{variant}", config)
     else:
         incremental = json.loads((work / "results" / f"{frames}-{INCREMENTAL}.json").read_text())
-        result = measure_remap(capture, incremental_scene, incremental, work / f"{variant}-{frames}", VARIANTS[variant])
+        incremental_scene = work / f"scene-{frames}-{INCREMENTAL}"
+        result = measure_remap(capture, incremental_scene, incremental, work / f"{variant}-{frames}", config)
     (work / "results").mkdir(parents=True, exist_ok=True)
     atomic_write_text(work / "results" / f"{frames}-{variant}.json", json.dumps(result, indent=1))
 
@@ -322,14 +337,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("work", type=Path)
     parser.add_argument("frames", type=int, nargs="*")
-    parser.add_argument("--mapper", choices=sorted(VARIANTS), action="append", default=[INCREMENTAL],
-                        help="a variant measured beside incremental (repeatable)")  # fmt: skip
+    parser.add_argument("--mapper", choices=sorted(VARIANTS), action="append",
+                        help="a variant to measure (repeatable; default incremental, which the variants that "
+                        "remap its database bring with them)")  # fmt: skip
     parser.add_argument("--plan", type=int, nargs="*", default=[250, 500, 1000, 2000],
                         help="sizes whose planned pairs per frame are counted (nothing rendered)")  # fmt: skip
     parser.add_argument("--report", action="store_true", help="only tabulate the results already measured")
     parser.add_argument("--one", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
-    mappers = list(dict.fromkeys(args.mapper))
+    mappers = list(dict.fromkeys(args.mapper or [INCREMENTAL]))
+    if not all(VARIANTS[mapper].end_to_end for mapper in mappers):
+        mappers = list(dict.fromkeys([INCREMENTAL, *mappers]))
     if args.one is not None:
         _measure_one(ensure_capture(args.work, args.one), args.work, args.one, mappers[-1])
         return
