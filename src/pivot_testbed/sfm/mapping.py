@@ -458,6 +458,59 @@ def map_global(
     return _mapping_result(models_dir, models, write=True)
 
 
+def register_left_out(
+    reconstruction: pycolmap.Reconstruction,
+    database_path: Path,
+    options: MappingOptions,
+    seed: int = 0,
+    constant_camera_ids: Collection[int] = (),
+) -> int:
+    """Register into `reconstruction` (in place) the database's images it left out, as COLMAP's incremental
+    mapper registers its next image (absolute pose against the model's points, then its structure-less
+    fallback; each image tried at most `max_reg_trials` times; triangulated, then locally refined), but with no
+    global bundle adjustment: that is the step whose cost grows as about N^2. Returns the images added.
+
+    COLMAP's hierarchical merge keeps what some cluster registered; images that no cluster could register
+    (the upper rows of a panorama station, split between clusters) can register against the merged model: at
+    1,963 frames this took the merged model from 1,933 to 1,950 images in 19 s, where continuing COLMAP's
+    incremental mapper from it (with its global refinements) ran over 20 CPU-minutes."""
+    pipeline = options.pipeline_options(True, seed, constant_camera_ids)
+    mapper_options = pipeline.get_mapper()
+    triangulation = pipeline.get_triangulation()
+    local_bundle = pipeline.get_local_bundle_adjustment()
+    database = pycolmap.Database.open(str(database_path))
+    try:
+        cache_options = pycolmap.DatabaseCacheOptions()
+        cache_options.min_num_matches = pipeline.min_num_matches
+        cache = pycolmap.DatabaseCache.create(database, cache_options)
+    finally:
+        database.close()
+    mapper = pycolmap.IncrementalMapper(cache)
+    mapper.begin_reconstruction(reconstruction)
+    before = reconstruction.num_reg_images()
+    trials: dict[int, int] = {}
+
+    def register_next(structure_less: bool) -> bool:
+        for image_id in mapper.find_next_images(mapper_options, structure_less):
+            if trials.get(image_id, 0) >= mapper_options.max_reg_trials:
+                continue
+            trials[image_id] = trials.get(image_id, 0) + 1
+            register = mapper.register_next_structure_less_image if structure_less else mapper.register_next_image
+            if register(mapper_options, image_id):
+                mapper.triangulate_image(triangulation, image_id)
+                mapper.iterative_local_refinement(
+                    pipeline.ba_local_max_refinements, pipeline.ba_local_max_refinement_change, mapper_options,
+                    local_bundle, triangulation, image_id,
+                )  # fmt: skip
+                return True
+        return False
+
+    while register_next(structure_less=False) or register_next(structure_less=True):
+        pass
+    mapper.end_reconstruction(False)
+    return reconstruction.num_reg_images() - before
+
+
 def map_hierarchical(
     database_path: Path,
     image_root: Path,
@@ -468,7 +521,8 @@ def map_hierarchical(
 ) -> MappingResult:
     """Run COLMAP's hierarchical mapper into `models_dir`: clusters of at most `options.cluster_images` images,
     each mapped by the incremental pose-prior mapper with `options` (`pipeline_options`), then merged; with
-    `options.num_threads` threads, and as many clusters mapped at once."""
+    `options.num_threads` threads, and as many clusters mapped at once. The largest merged model then takes the
+    images it left out (`register_left_out`)."""
     options = options or MappingOptions()
     quiet_colmap()
     _empty_folder(models_dir)
@@ -484,6 +538,10 @@ def map_hierarchical(
             f"COLMAP's hierarchical mapper registered no model of {MIN_MODEL_FRAMES} images ({database_path}): "
             "too few features or matches; check the images, or try --mapper incremental"
         )
+    largest = max(models, key=lambda index: (models[index].num_reg_images(), -index))
+    register_left_out(models[largest], database_path, options, seed, constant_camera_ids)
+    if options.extract_colors:
+        models[largest].extract_colors_for_all_images(str(image_root))
     _empty_folder(models_dir)  # whatever COLMAP wrote there: only the merged models below are kept
     return _mapping_result(models_dir, models, write=True)
 
