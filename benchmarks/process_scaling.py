@@ -16,7 +16,8 @@ models with the same geo-registration (`process.sfm_stage.place_models`): `globa
 clusters of at most 500 images, each mapped incrementally with the priors, merged);
 `incremental-colmap-schedule`, the incremental mapper without the large-scene schedule
 (`sfm.mapping.LARGE_SCENE_SCHEDULE`: COLMAP's global bundle adjustment settings at every size), the "before"
-of that schedule.
+of that schedule. `hierarchical-2-workers` is processed end to end from the capture instead (`pivot process
+--mapper hierarchical --mapper-threads 2`: every step its own, the wall time of a 2-core machine).
 
 The table (`scaling.md`) gives each step's fitted growth exponent (the slope of log time against log N over
 all sizes) and the total CPU time's exponent from the second size on (the issue's target: at most 1.3 from
@@ -24,7 +25,7 @@ all sizes) and the total CPU time's exponent from the second size on (the issue'
 The timings are taken on a machine shared with other jobs: compare sizes and mappers by CPU seconds.
 
     .venv/bin/python benchmarks/process_scaling.py WORK 250 500 1000 2000 [--mapper global] \
-        [--mapper incremental-colmap-schedule] [--report]
+        [--mapper incremental-colmap-schedule] [--mapper hierarchical-2-workers] [--report]
     # results resume: a size and variant already measured (WORK/results/<N>-<variant>.json) is not run
     # again; --report only tabulates what is there
 """
