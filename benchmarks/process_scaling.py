@@ -17,7 +17,8 @@ clusters of at most 500 images, each mapped incrementally with the priors, merge
 `incremental-colmap-schedule`, the incremental mapper without the large-scene schedule
 (`sfm.mapping.LARGE_SCENE_SCHEDULE`: COLMAP's global bundle adjustment settings at every size), the "before"
 of that schedule. `hierarchical-2-workers` is processed end to end from the capture instead (`pivot process
---mapper hierarchical --mapper-threads 2`: every step its own, the wall time of a 2-core machine).
+--mapper hierarchical --mapper-threads 2 --no-retry-registration`: every step its own, the wall time of a
+2-core machine).
 
 The table (`scaling.md`) gives each step's fitted growth exponent (the slope of log time against log N over
 all sizes) and the total CPU time's exponent from the second size on (the issue's target: at most 1.3 from
@@ -40,7 +41,7 @@ import sqlite3
 import subprocess
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -92,14 +93,19 @@ INCREMENTAL = "incremental"
 """The reference variant, processed from the capture; the others (but the end-to-end ones) map a copy of its
 database."""
 HIERARCHICAL_TWO_WORKERS = "hierarchical-2-workers"
-"""The hierarchical mapper with two clusters mapped at once (a thread each: `pivot process --mapper
-hierarchical --mapper-threads 2`), processed end to end: the wall time of a 2-core machine."""
+"""The hierarchical mapper with two clusters mapped at once (a thread each), processed end to end without the
+per-trajectory retry (`pivot process --mapper hierarchical --mapper-threads 2 --no-retry-registration`): the
+wall time of a 2-core machine. The retry is off because at this size it is a second SfM from the features on
+(1,963 frames: one panorama station at 75% started one, which would have doubled the run); the registration
+check still reports such a trajectory (`stats.registration_health`)."""
 VARIANTS: dict[str, Variant] = {
     INCREMENTAL: Variant(scaling_config(), end_to_end=True),
     "incremental-colmap-schedule": Variant(scaling_config(large_scene_images=None)),
     "global": Variant(scaling_config(Mapper.GLOBAL)),
     "hierarchical": Variant(scaling_config(Mapper.HIERARCHICAL)),
-    HIERARCHICAL_TWO_WORKERS: Variant(scaling_config(Mapper.HIERARCHICAL, num_threads=2), end_to_end=True),
+    HIERARCHICAL_TWO_WORKERS: Variant(
+        replace(scaling_config(Mapper.HIERARCHICAL, num_threads=2), retry_registration=False), end_to_end=True
+    ),
 }
 """The mapper settings measured (`--mapper NAME`)."""
 
@@ -174,6 +180,7 @@ def measure_processed(capture: Path, scene_dir: Path, config: ProcessConfig) -> 
     return {
         "frames": scene.stats.frames,
         "registered": scene.stats.registered,
+        "trajectories_below": health.trajectories_below if (health := scene.stats.registration_health) else {},
         "wall_s": report.seconds,
         "cpu_s": report.cpu_seconds,
         "peak_memory_mib": _peak_memory_mib(),
