@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import re
 import signal
 import subprocess
@@ -10,6 +11,7 @@ import time
 import urllib.request
 from pathlib import Path
 
+import pytest
 from typer.testing import CliRunner
 
 from pivot_testbed.cli.main import app
@@ -36,6 +38,7 @@ def test_view_serves_the_scene_until_interrupted(scene_folder: Path) -> None:
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
+        env={**os.environ, "PYTHONFAULTHANDLER": "1"},  # SIGABRT prints every thread's stack (a hang below)
     )
     try:
         url = None
@@ -50,8 +53,14 @@ def test_view_serves_the_scene_until_interrupted(scene_folder: Path) -> None:
         assert url is not None, "pivot view printed no URL"
         with urllib.request.urlopen(url, timeout=10) as response:
             assert response.status == 200 and b"<html" in response.read(2048).lower()
-        process.send_signal(signal.SIGINT)
-        assert process.wait(timeout=30) == 0
+        process.send_signal(signal.SIGINT)  # at once after the URL: the window a Ctrl+C once escaped through
+        try:
+            code = process.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            process.send_signal(signal.SIGABRT)
+            output, _ = process.communicate(timeout=30)
+            pytest.fail(f"pivot view did not stop within 30 s of SIGINT; its threads:\n{output[-6000:]}")
+        assert code == 0, process.stdout.read()
     finally:
         if process.poll() is None:
             process.kill()

@@ -33,11 +33,11 @@ def view(
 
     config = ViewerConfig(host=host, port=port, point_budget=point_budget, frustum_budget=frustum_budget)
     viewer = start_viewer(scene_path, config)
-    if host != LOCALHOST:
-        typer.echo(f"warning: serving on {host}: anyone who can reach this machine can open the viewer", err=True)
-    typer.echo(f"pivot view: {viewer.data.scene.name!r} at {viewer.url} (Ctrl+C to stop)")
-    stop = threading.Event()
-    try:
+    try:  # from before the URL is printed: a Ctrl+C right after it (a script that read it) still stops cleanly
+        if host != LOCALHOST:
+            typer.echo(f"warning: serving on {host}: anyone who can reach this machine can open the viewer", err=True)
+        typer.echo(f"pivot view: {viewer.data.scene.name!r} at {viewer.url} (Ctrl+C to stop)")
+        stop = threading.Event()
         while not stop.wait(0.5):  # a timed wait: an untimed one can miss Ctrl+C while background threads run
             pass
     except KeyboardInterrupt:
