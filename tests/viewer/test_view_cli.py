@@ -31,8 +31,18 @@ def test_view_of_a_missing_scene_is_a_user_error(tmp_path: Path) -> None:
     assert result.exit_code == 2 and "file not found" in result.output and "Traceback" not in result.output
 
 
-def test_view_serves_the_scene_until_interrupted(scene_folder: Path) -> None:
-    command = [sys.executable, "-c", "from pivot_testbed.cli.main import main; main()"]
+INHERITED_SIGINT = {
+    "default": "",
+    "blocked": "import signal; signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}); ",
+    "ignored": "import signal; signal.signal(signal.SIGINT, signal.SIG_IGN); ",
+}
+"""How the viewer's process may find SIGINT at its start: blocked by a parent's signal mask (what made it
+outlive its SIGINT in CI), ignored as in a shell's background job."""
+
+
+@pytest.mark.parametrize("inherited", sorted(INHERITED_SIGINT))
+def test_view_serves_the_scene_until_interrupted(scene_folder: Path, inherited: str) -> None:
+    command = [sys.executable, "-c", INHERITED_SIGINT[inherited] + "from pivot_testbed.cli.main import main; main()"]
     process = subprocess.Popen(
         [*command, "view", str(scene_folder), "--port", "0"],
         stdout=subprocess.PIPE,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import threading
 from typing import Annotated
 
@@ -10,6 +11,8 @@ import typer
 from pivot_testbed.cli.scene_commands import SceneArg
 
 LOCALHOST = "127.0.0.1"
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+"""What stops `pivot view` cleanly."""
 
 
 def view(
@@ -32,15 +35,26 @@ def view(
     from pivot_testbed.viewer import ViewerConfig, start_viewer
 
     config = ViewerConfig(host=host, port=port, point_budget=point_budget, frustum_budget=frustum_budget)
-    viewer = start_viewer(scene_path, config)
-    try:  # from before the URL is printed: a Ctrl+C right after it (a script that read it) still stops cleanly
-        if host != LOCALHOST:
-            typer.echo(f"warning: serving on {host}: anyone who can reach this machine can open the viewer", err=True)
-        typer.echo(f"pivot view: {viewer.data.scene.name!r} at {viewer.url} (Ctrl+C to stop)")
-        stop = threading.Event()
-        while not stop.wait(0.5):  # a timed wait: an untimed one can miss Ctrl+C while background threads run
-            pass
-    except KeyboardInterrupt:
-        typer.echo("stopping")
+    stop = threading.Event()
+    # Ctrl+C (SIGINT) and SIGTERM stop the viewer through handlers of its own, set and unblocked before the URL
+    # is printed: a process can inherit SIGINT ignored (a shell's background job) or blocked (a parent's signal
+    # mask), and Python then never raises KeyboardInterrupt (seen in CI: the viewer outlived its SIGINT by 30 s,
+    # its main thread still waiting below).
+    previous = {sig: signal.signal(sig, lambda _signum, _frame: stop.set()) for sig in STOP_SIGNALS}
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+    try:
+        viewer = start_viewer(scene_path, config)
+        try:
+            if host != LOCALHOST:
+                typer.echo(
+                    f"warning: serving on {host}: anyone who can reach this machine can open the viewer", err=True
+                )
+            typer.echo(f"pivot view: {viewer.data.scene.name!r} at {viewer.url} (Ctrl+C to stop)")
+            while not stop.wait(0.5):  # a timed wait: the handlers run in this thread, between waits
+                pass
+            typer.echo("stopping")
+        finally:
+            viewer.stop()
     finally:
-        viewer.stop()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
