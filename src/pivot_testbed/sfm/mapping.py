@@ -471,9 +471,9 @@ def register_left_out(
     global bundle adjustment: that is the step whose cost grows as about N^2. Returns the images added.
 
     COLMAP's hierarchical merge keeps what some cluster registered; images that no cluster could register
-    (the upper rows of a panorama station, split between clusters) can register against the merged model: at
-    1,963 frames this took the merged model from 1,933 to 1,950 images in 19 s, where continuing COLMAP's
-    incremental mapper from it (with its global refinements) ran over 20 CPU-minutes."""
+    (frames of a panorama station, whose matches are nearly all within the station) can register against the
+    merged model: at 1,963 frames this took the merged model from 1,933 to 1,950 images in 19 s, where
+    continuing COLMAP's incremental mapper from it (with its global refinements) ran over 20 CPU-minutes."""
     pipeline = options.pipeline_options(True, seed, constant_camera_ids)
     mapper_options = pipeline.get_mapper()
     triangulation = pipeline.get_triangulation()
